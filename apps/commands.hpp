@@ -1,0 +1,11 @@
+#pragma once
+// The subcommands of the one `jointscan` executable. Each takes the whole argv (argv[1] is
+// the command name) and returns the exit code of SPEC.md; errors are thrown as the types of
+// jointscan/errors.hpp and turned into messages and exit codes by main().
+
+namespace jointscan::apps {
+
+int run_estimate(int argc, char** argv);
+int run_montecarlo(int argc, char** argv);
+
+}  // namespace jointscan::apps
