@@ -30,6 +30,10 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # Dependencies point one way: apps -> pipeline -> segmentation -> registration -> io/estimation.
 add_subdirectory(estimation)
 add_subdirectory(io)
+add_subdirectory(registration)
+add_subdirectory(segmentation)
+add_subdirectory(pipeline)
+add_subdirectory(simulation)
 add_subdirectory(apps)
 
 if(JOINTSCAN_BUILD_TESTS)

@@ -4,10 +4,36 @@ add_executable(jointscan
   cli.cpp
   cmd_estimate.cpp
   cmd_montecarlo.cpp
+  cmd_simulate.cpp
+  cmd_process.cpp
+  cmd_register.cpp
 )
 target_compile_definitions(jointscan PRIVATE JOINTSCAN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(jointscan PRIVATE jointscan_estimation jointscan_io nlohmann_json::nlohmann_json)
+target_link_libraries(jointscan PRIVATE jointscan_pipeline)
+target_link_libraries(jointscan PRIVATE jointscan_simulation)
+target_link_libraries(jointscan PRIVATE jointscan_registration)
 
 # Benchmarks (Release build): speed targets are measured here, never in unit tests.
 if(JOINTSCAN_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  # The paper's 9-condition simulation study, both methods (issue 2's speed target).
+  add_executable(bench_montecarlo bench_montecarlo.cpp)
+  # 320 poses, all 7 joint types fitted and selected (issue 3's target: under 50 ms).
+  add_executable(bench_estimate bench_estimate.cpp)
+  target_link_libraries(bench_estimate PRIVATE jointscan_estimation benchmark::benchmark)
+  target_link_libraries(bench_montecarlo PRIVATE jointscan_estimation benchmark::benchmark)
+  add_executable(bench_simulation bench_simulation.cpp)
+  target_link_libraries(bench_simulation PRIVATE jointscan_simulation benchmark::benchmark)
+  # Our robust ICP vs PCL's ICP on the real bunny scans (issue 4's acceptance figures).
+  add_executable(bench_registration bench_registration.cpp)
+  target_include_directories(bench_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(bench_registration PRIVATE jointscan_registration jointscan_io
+    jointscan_estimation nlohmann_json::nlohmann_json ${PCL_LIBRARIES})
+  target_compile_definitions(bench_registration PRIVATE
+    JOINTSCAN_SHARED_DATA_DIR="${JOINTSCAN_SHARED_DATA_DIR}" JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  add_dependencies(bench_registration jointscan)
+  # The whole scan-to-joint pipeline on 8 simulated scans (issue 6's speed target).
+  add_executable(bench_process bench_process.cpp)
+  target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
 endif()

@@ -7,5 +7,8 @@ namespace jointscan::apps {
 
 int run_estimate(int argc, char** argv);
 int run_montecarlo(int argc, char** argv);
+int run_simulate(int argc, char** argv);
+int run_process(int argc, char** argv);
+int run_register(int argc, char** argv);
 
 }  // namespace jointscan::apps

@@ -19,6 +19,9 @@ struct Command {
 constexpr Command kCommands[] = {
     {"estimate", jointscan::apps::run_estimate, "joint parameters from a sequence of relative poses"},
     {"montecarlo", jointscan::apps::run_montecarlo, "the paper's simulation study of the estimators"},
+    {"simulate", jointscan::apps::run_simulate, "synthetic range scans of an articulated object with ground truth"},
+    {"register", jointscan::apps::run_register, "rigid alignment of two scans (robust ICP, optional global alignment)"},
+    {"process", jointscan::apps::run_process, "a folder of range scans -> joint, part meshes, axis overlay"},
 };
 
 void print_usage(std::ostream& os) {

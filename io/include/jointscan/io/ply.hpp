@@ -1,5 +1,17 @@
 #pragma once
 // PLY reading and writing (ASCII, binary little- and big-endian).
+//
+// Hand-written rather than PCL's or OpenMesh's reader, because:
+// - io/ sits below registration and simulation and stays free of PCL (slow to compile, and
+//   its PLYReader prints to the console and returns -1 instead of saying what is wrong);
+// - PCL's reader does understand the Stanford `range_grid`, but turns such a scan into an
+//   organized rows x cols cloud with NaN holes, so the file's vertex order and count are lost
+//   (we keep the vertices as they are plus a grid of vertex indices); OpenMesh's reader
+//   builds a half-edge mesh, drops unknown elements silently and exposes `label` /
+//   `confidence` only as custom properties;
+// - neither checks truncated data or counts that do not match against the header;
+// - one pass over a memory buffer reads > 5 M vertices/s binary and > 1 M/s ASCII
+//   (see tests/test_ply.cpp for the property checks; speed is measured by bench_registration).
 #include <cstddef>
 #include <string>
 
@@ -7,7 +19,7 @@
 
 namespace jointscan {
 
-enum class PlyEncoding { binary_little_endian, ascii };
+enum class PlyEncoding { binary_little_endian, ascii, binary_big_endian };
 
 struct PlyReadStats {
   std::size_t vertices_in_file = 0;
@@ -21,6 +33,7 @@ struct PlyReadStats {
 PointCloud read_ply(const std::string& path, PlyReadStats* stats = nullptr);
 
 // Writes every non-empty attribute of `cloud`, completely or not at all (temporary + rename).
+// x, y, z are written as double (lossless); normals and confidence as float.
 void write_ply(const std::string& path, const PointCloud& cloud,
                PlyEncoding encoding = PlyEncoding::binary_little_endian);
 

@@ -1,0 +1,184 @@
+// jointscan register SOURCE.ply TARGET.ply: rigid alignment of two scans (SPEC.md).
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "jointscan/errors.hpp"
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/io/ply.hpp"
+#include "jointscan/registration/global_alignment.hpp"
+#include "jointscan/registration/robust_icp.hpp"
+
+namespace jointscan::apps {
+namespace {
+
+using registration::RegistrationResult;
+
+// A 4x4 row-major matrix as 16 whitespace-separated numbers ('#' starts a comment), which
+// must be a rigid transform (orthonormal rotation, last row 0 0 0 1).
+Eigen::Isometry3d read_transform(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(located(path, 0, "cannot open the --init transform"));
+  std::vector<double> values;
+  int line_no = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    line = line.substr(0, line.find('#'));
+    std::istringstream words(line);
+    for (std::string word; words >> word;) {
+      std::size_t used = 0;
+      double v = 0;
+      try {
+        v = std::stod(word, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != word.size() || !std::isfinite(v))
+        throw InputError(located(path, line_no, "'" + word + "' is not a finite number"));
+      values.push_back(v);
+    }
+  }
+  if (values.size() != 16)
+    throw InputError(located(path, 0, "expected 16 numbers (a 4x4 row-major matrix), found " +
+                                          std::to_string(values.size())));
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) M(r, c) = values[4 * r + c];
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-6 ||
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0)
+    throw InputError(located(path, 0, "not a rigid transform (rotation part must be "
+                                      "orthonormal with determinant +1, last row 0 0 0 1)"));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = project_to_rotation(R);
+  T.translation() = M.topRightCorner<3, 1>();
+  return T;
+}
+
+PointCloud read_scan(const std::string& path) {
+  PlyReadStats stats;
+  PointCloud cloud = read_ply(path, &stats);
+  if (stats.dropped_nonfinite > 0)
+    std::cerr << "jointscan register: warning: " << path << ": dropped "
+              << stats.dropped_nonfinite << " NaN/inf points\n";
+  if (cloud.size() < 10)
+    throw InputError(located(path, 0, "has " + std::to_string(cloud.size()) +
+                                          " valid points; registration needs at least 10"));
+  return cloud;
+}
+
+// With --coarse auto and an --init guess, the global alignment runs only when the ICP from
+// the guess leaves less than this fraction of the source on the target surface. Correct
+// alignments of the bunny's turntable neighbours (45 degrees apart) keep 0.36-0.83.
+constexpr double kAcceptedInlierFraction = 0.3;
+
+}  // namespace
+
+int run_register(int argc, char** argv) {
+  std::string source_path, target_path, init_path, coarse = "auto", kernel = "cauchy",
+                                                   metric = "plane";
+  bool json = false;
+  registration::RegistrationOptions options;
+  cli::ArgParser args("register [options] SOURCE.ply TARGET.ply",
+                      "Rigid alignment of two scans by robust (M-estimator) ICP, optionally "
+                      "after a global feature-based alignment. The transform maps SOURCE "
+                      "points into TARGET's frame.");
+  args.positional("SOURCE.ply", "the scan to move", &source_path);
+  args.positional("TARGET.ply", "the scan to align to", &target_path);
+  args.option("--init", "FILE", "initial guess: 4x4 row-major matrix text (default identity)",
+              &init_path);
+  args.option("--coarse", "auto|on|off",
+              "global FPFH+RANSAC alignment first: on, off, or auto (default) = also try it "
+              "when there is no --init or the ICP from --init leaves under 30% of SOURCE on "
+              "TARGET, and keep the result with more SOURCE points on TARGET",
+              &coarse);
+  args.option("--kernel", "NAME", "robust kernel: cauchy (default), huber, tukey, welsch",
+              &kernel);
+  args.option("--metric", "plane|point", "residual: point-to-plane (default) or point-to-point",
+              &metric);
+  args.option("--max-iterations", "N", "ICP iteration limit (default 100)",
+              &options.max_iterations);
+  args.option("--threads", "N", "threads (default 2)", &options.threads);
+  args.flag("--json", "print one JSON object: transform, rmse, inlier_fraction, iterations, "
+            "converged", &json);
+  args.epilog(
+      "rmse is the RMS distance of inlier source points to the target surface, in the units "
+      "of the scans; inlier_fraction the share of source points within 3 sigma of it, sigma "
+      "being the sensor noise estimated from both scans.");
+  if (!args.parse(argc, argv)) return 0;
+  if (coarse != "auto" && coarse != "on" && coarse != "off")
+    throw UsageError("--coarse: '" + coarse + "' is not auto, on or off");
+  try {
+    options.kernel = registration::parse_robust_kernel(kernel);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--kernel: ") + e.what());
+  }
+  if (metric != "plane" && metric != "point")
+    throw UsageError("--metric: '" + metric + "' is not plane or point");
+  options.metric = metric == "plane" ? registration::ResidualMetric::point_to_plane
+                                     : registration::ResidualMetric::point_to_point;
+  if (options.max_iterations < 1) throw UsageError("--max-iterations must be at least 1");
+  if (options.threads < 1) throw UsageError("--threads must be at least 1");
+
+  const Eigen::Isometry3d T_init =
+      init_path.empty() ? Eigen::Isometry3d::Identity() : read_transform(init_path);
+  const PointCloud source = read_scan(source_path);
+  const PointCloud target_cloud = read_scan(target_path);
+  registration::TargetOptions target_options;
+  target_options.threads = options.threads;
+  const registration::PreparedTarget target(target_cloud, target_options);
+
+  auto from_global = [&]() -> std::optional<RegistrationResult> {
+    registration::GlobalAlignmentOptions global_options;
+    global_options.threads = options.threads;
+    const auto global = registration::align_globally(source, target_cloud, global_options);
+    if (!global.found) {
+      std::cerr << "jointscan register: warning: the global alignment found no pose\n";
+      return std::nullopt;
+    }
+    return registration::register_robust(source, target, global.T_target_from_source, options);
+  };
+  RegistrationResult result;
+  if (coarse == "on") {
+    auto r = from_global();
+    result = r ? *r : registration::register_robust(source, target, T_init, options);
+  } else {
+    result = registration::register_robust(source, target, T_init, options);
+    if (coarse == "auto" &&
+        (init_path.empty() || result.inlier_fraction < kAcceptedInlierFraction)) {
+      const auto r = from_global();
+      if (r && r->inlier_fraction > result.inlier_fraction) result = *r;
+    }
+  }
+
+  const Eigen::Matrix4d M = result.T_target_from_source.matrix();
+  if (json) {
+    nlohmann::json out;
+    out["transform"] = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) out["transform"].push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
+    out["rmse"] = result.inlier_rmse;
+    out["inlier_fraction"] = result.inlier_fraction;
+    out["iterations"] = result.iterations;
+    out["converged"] = result.converged;
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout.precision(9);
+    std::cout << "transform (SOURCE -> TARGET, row-major):\n";
+    for (int r = 0; r < 4; ++r)
+      std::cout << M(r, 0) << " " << M(r, 1) << " " << M(r, 2) << " " << M(r, 3) << "\n";
+    std::cout.precision(6);
+    std::cout << "rmse " << result.inlier_rmse << "\ninlier_fraction " << result.inlier_fraction
+              << "\niterations " << result.iterations << "\nconverged "
+              << (result.converged ? "true" : "false") << "\n";
+  }
+  return 0;
+}
+
+}  // namespace jointscan::apps

@@ -1,0 +1,133 @@
+#pragma once
+// Maximum-likelihood fits of every lower-pair joint type (plus rigid) to a pose sequence
+// B_from_A, all over the same whitened SE(3) residual of se3_residual.hpp, with a Cauchy
+// robust loss and an explicit outlier decision per pose.
+//
+// Each type is a model pose (R_model(i), t_model(i)) with global parameters and per-pose joint
+// variables. Parameter counts k (used by BIC, model_selection.hpp), N = number of poses:
+//   rigid        R0, t0                                               k = 6
+//   prismatic    R0; direction u (2); line offset t0 perpendicular to u (2); d_i   k = 7 + N
+//   revolute     la, lb (2 + 2); ca perpendicular to la (2); cb (3); theta_i   k = 9 + N
+//   helical      revolute + pitch h: t += h theta_i lb                         k = 10 + N
+//   cylindrical  la, lb; ca, cb each perpendicular to the axis (2 + 2);
+//                theta_i, d_i (slide along the axis)                           k = 8 + 2N
+//   spherical    ca, cb (3 + 3); R_i free                                      k = 6 + 3N
+//   planar       na, nb (plane normal, 2 + 2); offset h = nb . t (1);
+//                theta_i about nb and the in-plane translation (2) per pose     k = 5 + 3N
+// (the along-axis freedom of the centers is removed from the counts: sliding ca and cb along
+// the axis together changes nothing.) Model poses:
+//   revolute family  R = Rot(lb, theta) Q(la, lb),  t = cb - R ca + (h theta + d) lb
+//   prismatic        R = R0,  t = t0 + d u          rigid  R = R0, t = t0
+//   spherical        R = R_i, t = cb - R_i ca       planar R = Rot(nb, theta) Q(na, nb),
+//                                                          nb . t = h (in-plane part free)
+// where Q(la, lb) is a fixed smooth choice of rotation taking la onto lb.
+//
+// Output parameters use the keys of `jointscan estimate` (SPEC.md): axis_a / axis_b hold the
+// axis (revolute, helical, cylindrical), the translation direction (prismatic) or the plane
+// normal (planar), and are zero for rigid and spherical. center_a / center_b hold a point of the
+// axis (revolute family: cb is the axis point nearest the mean observed origin of A, ca its
+// match, as paper_estimator.hpp), the ball center (spherical), and for rigid, prismatic and
+// planar A's origin (center_a = 0) and where it sits in B at zero joint displacement
+// (center_b = t0, or h nb for planar).
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "jointscan/estimation/revolute_joint.hpp"
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/estimation/se3_residual.hpp"
+
+namespace jointscan {
+
+enum class JointType { rigid, prismatic, revolute, helical, cylindrical, spherical, planar };
+
+inline constexpr std::array<JointType, 7> kAllJointTypes{
+    JointType::rigid,       JointType::prismatic, JointType::revolute, JointType::helical,
+    JointType::cylindrical, JointType::spherical, JointType::planar};
+
+const char* joint_type_name(JointType type);
+// Parses a name of joint_type_name(); returns false for anything else.
+bool parse_joint_type(const std::string& name, JointType* type);
+
+// k of the table above for N poses.
+int joint_parameter_count(JointType type, int num_poses);
+
+// The noise is estimated without bias from a fit's inlier residuals as
+//   sigma_r^2 = sum_i |rot residual_i|^2 / (3 m - h_r),  sigma_t^2 = sum_i |trans residual_i|^2 / (v m - h_t)
+// (m inlier poses, v = 3 translation values per pose, 1 for planar), where h_r, h_t are the
+// traces of the Gauss-Newton hat matrix over the rotation and translation rows: the degrees of
+// freedom the fit takes from each part (how the per-pose joint variables split between the two
+// depends on the lever arm, so no fixed count is right). Rigid and prismatic decouple:
+// h_r = 3, h_t = 3 (rigid) or 4 + m (prismatic).
+// Per-pose squared residual s_i = |r_i|^2 (whitened, se3_residual.hpp) above which a pose is an
+// outlier: the 99.9% quantile of chi^2 with the residual's size (6 values; 4 for planar).
+double outlier_threshold(JointType type);
+
+// What a pose the model does not explain adds to the BIC score: it is explained by its own 6
+// free pose parameters, 6 ln(6N). (The chi^2 term is sum_i min(s_i, that).)
+double outlier_cost(int num_poses);
+
+struct JointFit {
+  JointType type = JointType::rigid;
+  Eigen::Vector3d axis_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis_b = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_a = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_b = Eigen::Vector3d::Zero();
+  double pitch = 0;          // helical: translation along lb per radian of joint angle
+  RigidPose rest;            // rigid, prismatic: R0 (and t0 for rigid)
+  // Per pose, in input order: joint angle (rad; revolute family, planar) and displacement
+  // (prismatic, cylindrical: along the direction / axis; helical: h theta_i).
+  std::vector<double> angles_rad, displacements;
+  std::vector<double> rotation_residual_rad;  // |log(R_obs R_model^T)|
+  std::vector<double> translation_residual;   // |t_obs - t_model|
+  std::vector<double> squared_residual;       // s_i, whitened with `noise`
+  std::vector<bool> outlier;                  // s_i > outlier_threshold(type)
+  int num_outliers = 0;
+  NoiseLevel noise;           // the noise the fit was weighted with (estimated or given)
+  NoiseLevel noise_estimate;  // this model's own unbiased estimate from its inlier residuals
+  // Rotation, translation: enough residual dof to estimate from (at least 3 and a tenth of the
+  // values; the spherical model's free rotations leave none for the rotation noise).
+  bool noise_estimable[2] = {false, false};
+  // 1-sigma from the covariance at the optimum (inverse Fisher information of the inlier
+  // residuals, per-pose joint variables marginalised): RMS angle error of the axis (deg) and
+  // RMS displacement of the axis line perpendicular to itself at the reported centers.
+  // Revolute family only (zero for the other types).
+  struct Uncertainty {
+    double axis_a_deg = 0, axis_b_deg = 0, center_a = 0, center_b = 0;
+  } uncertainty;
+  double chi2 = 0;            // sum_i min(s_i, outlier_cost(N))
+  int num_parameters = 0;
+  double bic = 0;             // chi2 + k ln(6N)
+};
+
+struct JointFitOptions {
+  // Start of the noise; when estimate_noise, re-estimated from the inlier residuals until it
+  // changes by less than 1% (else used as given). Zero entries: the start's noise.
+  NoiseLevel noise;
+  bool estimate_noise = true;
+  int max_noise_rounds = 8;
+  bool robust = true;  // Cauchy loss during the fit, outliers dropped for the final solve
+};
+
+// What every fit starts from: the paper's closed-form revolute joint (paper_estimator.hpp)
+// refitted on the poses left after dropping those whose rotation, then translation, residual
+// exceeds 4 robust (median-based) sigmas, and the noise of its residuals (floored above 0).
+struct JointFitStart {
+  RevoluteJoint joint;
+  std::vector<bool> active;
+  NoiseLevel noise;
+};
+JointFitStart joint_fit_start(const std::vector<RigidPose>& poses_b_from_a);
+
+// The maximum-likelihood fit of one joint type. Needs at least 3 poses with finite entries.
+// `start` (from joint_fit_start on the same poses) saves recomputing it for several types.
+JointFit fit_joint(JointType type, const std::vector<RigidPose>& poses_b_from_a,
+                   const JointFitOptions& options = {}, const JointFitStart* start = nullptr);
+
+// Refits with new options (typically a given noise), warm-started from `previous` (same type
+// and poses).
+JointFit refit_joint(const JointFit& previous, const std::vector<RigidPose>& poses_b_from_a,
+                     const JointFitOptions& options);
+
+}  // namespace jointscan

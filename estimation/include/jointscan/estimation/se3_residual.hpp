@@ -1,0 +1,44 @@
+#pragma once
+// The SE(3) residual between an observed pose and a joint model's pose, shared by every
+// maximum-likelihood joint fit (joint_models.hpp) and the Cramer-Rao bound (crlb.hpp).
+//
+// Noise model (the "gaussian" noise of the Monte Carlo study): an observed pose B_from_A is
+//   R_obs = exp([w]x) R_model,  w ~ N(0, sigma_r^2 I3)   (rotation noise in B's frame, left)
+//   t_obs = t_model + v,        v ~ N(0, sigma_t^2 I3)
+// so the whitened residual whose squared norm is -2 log-likelihood (up to a constant) is
+//   r = [ log(R_obs R_model^T) / sigma_r ;  (t_obs - t_model) / sigma_t ]   (6 values).
+// With the model rotation perturbed on the right, R_model exp([e]x) (e in A's frame), the
+// rotation part changes by  d log = -Jr^-1(w) R_model e  (w = log(R_obs R_model^T)), which is
+// what the analytic Jacobians of the fits use.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace jointscan {
+
+// Per-axis rotation noise (radians) and per-coordinate translation noise (input units).
+struct NoiseLevel {
+  double rotation_rad = 0;
+  double translation = 0;
+};
+
+// [v]x: the matrix of the cross product v x .
+Eigen::Matrix3d skew(const Eigen::Vector3d& v);
+
+// Rotation vector of R (log map of SO(3)), norm in [0, pi].
+Eigen::Vector3d so3_log(const Eigen::Matrix3d& R);
+
+// exp of a rotation vector.
+Eigen::Matrix3d so3_exp(const Eigen::Vector3d& v);
+
+// Right Jacobian of SO(3): exp(v + dv) = exp(v) exp(Jr(v) dv) to first order, and its inverse:
+//   Jr(v)    = I - (1 - cos a) / a^2 [v]x + (a - sin a) / a^3 [v]x^2,   a = |v|
+//   Jr^-1(v) = I + 1/2 [v]x + (1 / a^2 - (1 + cos a) / (2 a sin a)) [v]x^2
+Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& v);
+Eigen::Matrix3d so3_right_jacobian_inverse(const Eigen::Vector3d& v);
+
+// The whitened 6-vector r above.
+Eigen::Matrix<double, 6, 1> se3_residual(const Eigen::Matrix3d& R_obs, const Eigen::Vector3d& t_obs,
+                                         const Eigen::Matrix3d& R_model, const Eigen::Vector3d& t_model,
+                                         const NoiseLevel& noise);
+
+}  // namespace jointscan

@@ -1,0 +1,1125 @@
+#include "jointscan/estimation/joint_models.hpp"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <array>
+#include <memory>
+#include <random>
+
+#include "jointscan/estimation/paper_estimator.hpp"
+
+namespace jointscan {
+namespace {
+
+// chi^2 99.9% quantiles with 6 and 4 degrees of freedom.
+constexpr double kChi2Quantile6 = 22.458;
+constexpr double kChi2Quantile4 = 18.467;
+// Relative noise change below which the noise iteration has converged.
+constexpr double kNoiseTolerance = 0.01;
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+// Signed angle of a rotation M that fixes the unit axis, about that axis (radians).
+double twist_angle(const Eigen::Matrix3d& M, const Eigen::Vector3d& axis) {
+  const Eigen::Vector3d w(M(2, 1) - M(1, 2), M(0, 2) - M(2, 0), M(1, 0) - M(0, 1));
+  return std::atan2(0.5 * axis.dot(w), 0.5 * (M.trace() - 1.0));
+}
+
+// Two unit vectors completing unit v to an orthonormal basis.
+void perpendicular_basis(const Eigen::Vector3d& v, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
+  const Eigen::Vector3d seed = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  *e1 = v.cross(seed).normalized();
+  *e2 = v.cross(*e1);
+}
+
+// Weighted Karcher mean of rotations (minimises sum w_i |log(R_i R0^T)|^2): chordal start,
+// then Gauss-Newton steps on the geodesic cost.
+Eigen::Matrix3d rotation_mean(const std::vector<RigidPose>& poses, const std::vector<double>& w) {
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  double wsum = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    sum += w[i] * poses[i].R;
+    wsum += w[i];
+  }
+  Eigen::Matrix3d R0 = project_to_rotation(sum);
+  if (wsum <= 0) return R0;
+  for (int it = 0; it < 5; ++it) {
+    Eigen::Vector3d step = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const Eigen::AngleAxisd aa(poses[i].R * R0.transpose());
+      step += w[i] * aa.angle() * aa.axis();
+    }
+    step /= wsum;
+    R0 = rotation_about(step.norm() > 0 ? step.normalized() : Eigen::Vector3d::UnitZ(), step.norm()) * R0;
+    if (step.norm() < 1e-12) break;
+  }
+  return R0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model state and its solver: one implementation per family.
+struct Information;
+class Model {
+ public:
+  virtual ~Model() = default;
+  // Fits the parameters to the active poses (robust: Cauchy loss with scale `cauchy_scale`).
+  virtual void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) = 0;
+  // Unwhitened squared rotation (rad^2) and translation residual of pose i.
+  virtual void residual(int i, double* rot2, double* trans2) const = 0;
+  // Fills the type's parameters (and per-pose joint variables) of `fit`.
+  virtual void export_to(JointFit* fit, const std::vector<bool>& active) const = 0;
+  // Information at the optimum for the active poses (false: closed-form model, none).
+  virtual bool information(const NoiseLevel& noise, const std::vector<bool>& active,
+                           Information* info) const {
+    return false;
+  }
+  // Revolute family: 1-sigma from `info` (information() at the optimum; others: zeros).
+  virtual void uncertainty(const Information& info, const std::vector<bool>& active,
+                           JointFit* fit) const {}
+};
+
+ceres::Solver::Options solver_options() {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_SCHUR;
+  o.max_num_iterations = 20;
+  o.function_tolerance = 1e-9;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-10;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
+
+double cauchy_scale(JointType type) { return outlier_threshold(type); }
+
+// Gauss-Newton information of a problem with one residual block per pose (rows_per_block rows:
+// 3 rotation rows, then translation rows), each depending on the shared globals (the first
+// num_global Jacobian columns) and on its own joint variables (latent_size columns per block,
+// in block order).
+struct Information {
+  Eigen::MatrixXd covariance;  // of the globals: inverse of the Schur complement
+  double hat_rotation = 0;     // trace of the hat matrix J (J^T J)^-1 J^T over rotation rows
+  double hat_translation = 0;  // ... over translation rows
+};
+
+Information schur_information(const ceres::CRSMatrix& J, int num_global, int latent_size,
+                              int rows_per_block) {
+  const int blocks = J.num_rows / rows_per_block;
+  std::vector<Eigen::MatrixXd> Jg(blocks), Jl(blocks);
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(num_global, num_global);
+  for (int b = 0; b < blocks; ++b) {
+    Jg[b] = Eigen::MatrixXd::Zero(rows_per_block, num_global);
+    Jl[b] = Eigen::MatrixXd::Zero(rows_per_block, latent_size);
+    for (int r = 0; r < rows_per_block; ++r) {
+      const int row = rows_per_block * b + r;
+      for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) {
+        const int c = J.cols[k];
+        if (c < num_global) Jg[b](r, c) = J.values[k];
+        else Jl[b](r, c - num_global - latent_size * b) = J.values[k];
+      }
+    }
+    // Globals with this pose's joint variables projected out: Jg - Jl Hll^-1 Hlg.
+    const Eigen::MatrixXd Hll_inv = (Jl[b].transpose() * Jl[b]).completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::MatrixXd P = Jl[b] * Hll_inv * Jl[b].transpose();
+    Jg[b] -= P * Jg[b];
+    S += Jg[b].transpose() * Jg[b];
+    Jl[b] = P;  // keep the latent projection for the hat matrix below
+  }
+  Information info;
+  info.covariance = S.completeOrthogonalDecomposition().pseudoInverse();
+  // Hat block of pose b: P_b + Jg_b C Jg_b^T (orthogonal split of the column space).
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::MatrixXd H = Jl[b] + Jg[b] * info.covariance * Jg[b].transpose();
+    info.hat_rotation += H.topLeftCorner(3, 3).trace();
+    info.hat_translation += H.bottomRightCorner(rows_per_block - 3, rows_per_block - 3).trace();
+  }
+  return info;
+}
+
+// Evaluates the Jacobian of `problem` in the column order `globals`, then `latents`.
+ceres::CRSMatrix jacobian(ceres::Problem* problem, const std::vector<double*>& globals,
+                          const std::vector<double*>& latents) {
+  ceres::Problem::EvaluateOptions eval;
+  eval.parameter_blocks = globals;
+  eval.parameter_blocks.insert(eval.parameter_blocks.end(), latents.begin(), latents.end());
+  problem->GetResidualBlocks(&eval.residual_blocks);
+  ceres::CRSMatrix crs;
+  problem->Evaluate(eval, nullptr, nullptr, nullptr, &crs);
+  return crs;
+}
+
+int tangent_size(const ceres::Problem& problem, const std::vector<double*>& blocks) {
+  int size = 0;
+  for (double* p : blocks) size += problem.ParameterBlockTangentSize(p);
+  return size;
+}
+
+// --- rigid and prismatic: closed forms (rotation and translation decouple) -------------------
+class RigidPrismaticModel final : public Model {
+ public:
+  RigidPrismaticModel(JointType type, const std::vector<RigidPose>& poses)
+      : type_(type), poses_(poses), d_(poses.size(), 0.0) {}
+
+  void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
+    const int n = static_cast<int>(poses_.size());
+    std::vector<double> w(n);
+    for (int i = 0; i < n; ++i) w[i] = active[i] ? 1.0 : 0.0;
+    // Iteratively reweighted least squares for the Cauchy loss rho(s) = b log(1 + s / b):
+    // weight 1 / (1 + s / b) (a single pass when not robust).
+    for (int it = 0; it < (robust ? 20 : 1); ++it) {
+      fit_weighted(w);
+      if (!robust) break;
+      double change = 0;
+      for (int i = 0; i < n; ++i) {
+        if (!active[i]) continue;
+        double r2, t2;
+        residual(i, &r2, &t2);
+        const double s = r2 / sq(noise.rotation_rad) + t2 / sq(noise.translation);
+        const double wi = 1.0 / (1.0 + s / cauchy_scale(type_));
+        change = std::max(change, std::abs(wi - w[i]));
+        w[i] = wi;
+      }
+      if (change < 1e-4) break;
+    }
+  }
+
+  void residual(int i, double* rot2, double* trans2) const override {
+    *rot2 = sq(rotation_angle(poses_[i].R * R0_.transpose()));
+    const Eigen::Vector3d v = poses_[i].t - (t0_ + d_[i] * u_);
+    *trans2 = v.squaredNorm();
+  }
+
+  void export_to(JointFit* fit, const std::vector<bool>&) const override {
+    fit->rest.R = R0_;
+    fit->rest.t = t0_;
+    fit->center_b = t0_;
+    if (type_ == JointType::prismatic) {
+      fit->axis_b = u_;
+      fit->axis_a = R0_.transpose() * u_;
+      fit->displacements = d_;
+    }
+  }
+
+ private:
+  static double sq(double x) { return x * x; }
+
+  void fit_weighted(const std::vector<double>& w) {
+    R0_ = rotation_mean(poses_, w);
+    double wsum = 0;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < poses_.size(); ++i) {
+      mean += w[i] * poses_[i].t;
+      wsum += w[i];
+    }
+    t0_ = wsum > 0 ? Eigen::Vector3d(mean / wsum) : Eigen::Vector3d::Zero();
+    if (type_ != JointType::prismatic) return;
+    // Prismatic: the line through the weighted mean along the top principal direction.
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < poses_.size(); ++i) {
+      const Eigen::Vector3d d = poses_[i].t - t0_;
+      scatter += w[i] * d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+    Eigen::Vector3d u = eig.eigenvectors().col(2);
+    if (u.dot(u_) < 0) u = -u;  // keep the sign stable across reweighting
+    u_ = u;
+    for (std::size_t i = 0; i < poses_.size(); ++i) d_[i] = u_.dot(poses_[i].t - t0_);
+  }
+
+  JointType type_;
+  const std::vector<RigidPose>& poses_;
+  Eigen::Matrix3d R0_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t0_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d u_ = Eigen::Vector3d::UnitX();
+  std::vector<double> d_;
+};
+
+// --- revolute family and planar: R = Q Rot(la, theta), lb = Q la ----------------------------
+// Parameters are offsets from an anchor re-set before every solve (so they stay small and the
+// parameterisation regular): la = normalize(la0 + E p), Q = Q0 exp([E q]x) (E: basis
+// perpendicular to la0; a rotation of Q about la is the same joint as a shift of every angle,
+// so that direction is left out), and for the revolute family ca = ca0 + E c,
+// cb = cb0 + F c' (F = [f1 f2 lb0], f perpendicular to lb0).
+struct AxisFrame {
+  Eigen::Vector3d la0 = Eigen::Vector3d::UnitZ(), ca0 = Eigen::Vector3d::Zero(), cb0 = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d Q0 = Eigen::Matrix3d::Identity();
+  Eigen::Matrix<double, 3, 2> E;  // perpendicular to la0
+  Eigen::Matrix3d F;              // f1, f2 perpendicular to lb0, then lb0
+
+  void anchor(const Eigen::Vector3d& la, const Eigen::Matrix3d& Q, const Eigen::Vector3d& ca,
+              const Eigen::Vector3d& cb) {
+    la0 = la, Q0 = Q, ca0 = ca, cb0 = cb;
+    Eigen::Vector3d e1, e2, f1, f2;
+    perpendicular_basis(la, &e1, &e2);
+    E << e1, e2;
+    const Eigen::Vector3d lb = Q * la;
+    perpendicular_basis(lb, &f1, &f2);
+    F << f1, f2, lb;
+  }
+  Eigen::Vector3d la(const double* p) const { return (la0 + E * Eigen::Vector2d(p[0], p[1])).normalized(); }
+  Eigen::Matrix3d Q(const double* q) const { return Q0 * so3_exp(E * Eigen::Vector2d(q[0], q[1])); }
+};
+
+// Rotation part shared by the revolute family and planar: the model rotation, and the right
+// perturbation e (A's frame) and change of lb caused by each of p (2), q (2), theta (1).
+struct AxisRotation {
+  Eigen::Matrix3d R, Q;
+  Eigen::Vector3d la, lb;
+  Eigen::Matrix<double, 3, 5> e;    // columns p0, p1, q0, q1, theta
+  Eigen::Matrix<double, 3, 4> dlb;  // columns p0, p1, q0, q1
+
+  AxisRotation(const AxisFrame& f, const double* p, const double* q, double theta) {
+    const Eigen::Vector3d raw = f.la0 + f.E * Eigen::Vector2d(p[0], p[1]);
+    la = raw.normalized();
+    const Eigen::Vector3d qv = f.E * Eigen::Vector2d(q[0], q[1]);
+    Q = f.Q0 * so3_exp(qv);
+    const Eigen::Matrix3d rot = so3_exp(theta * la);
+    R = Q * rot;
+    lb = Q * la;
+    // d la / d p = (I - la la^T) E / |raw|; Rot(la + dla, theta) = Rot exp(theta Jr(theta la) dla).
+    const Eigen::Matrix<double, 3, 2> dla = (Eigen::Matrix3d::Identity() - la * la.transpose()) * f.E / raw.norm();
+    e.leftCols<2>() = theta * so3_right_jacobian(theta * la) * dla;
+    // Q exp(eta) Rot = R exp(Rot^T eta), eta = Jr(qv) E dq.
+    const Eigen::Matrix<double, 3, 2> eta = so3_right_jacobian(qv) * f.E;
+    e.block<3, 2>(0, 2) = rot.transpose() * eta;
+    e.col(4) = la;
+    dlb.leftCols<2>() = Q * dla;
+    dlb.rightCols<2>() = -Q * skew(la) * eta;
+  }
+};
+
+// Revolute / helical / cylindrical residual: t = cb - R ca + (h theta + d) lb.
+// Parameter blocks: p (2), q (2), ca offset (2), cb offset (3), pitch h (1), (theta, d) (2).
+class AxisCost final : public ceres::SizedCostFunction<6, 2, 2, 2, 3, 1, 2> {
+ public:
+  AxisCost(const RigidPose& obs, const AxisFrame* frame, const NoiseLevel* noise)
+      : obs_(obs), frame_(frame), noise_(noise) {}
+
+  static void model_pose(const AxisFrame& f, double const* const* x, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+    const AxisRotation rot(f, x[0], x[1], x[5][0]);
+    const Eigen::Vector3d ca = f.ca0 + f.E * Eigen::Vector2d(x[2][0], x[2][1]);
+    const Eigen::Vector3d cb = f.cb0 + f.F * Eigen::Vector3d(x[3][0], x[3][1], x[3][2]);
+    *R = rot.R;
+    *t = cb - rot.R * ca + (x[4][0] * x[5][0] + x[5][1]) * rot.lb;
+  }
+
+  bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
+    const AxisFrame& f = *frame_;
+    const double theta = x[5][0], h = x[4][0], s = h * theta + x[5][1];
+    const AxisRotation rot(f, x[0], x[1], theta);
+    const Eigen::Vector3d ca = f.ca0 + f.E * Eigen::Vector2d(x[2][0], x[2][1]);
+    const Eigen::Vector3d cb = f.cb0 + f.F * Eigen::Vector3d(x[3][0], x[3][1], x[3][2]);
+    const Eigen::Vector3d t = cb - rot.R * ca + s * rot.lb;
+    const Eigen::Vector3d w = so3_log(obs_.R * rot.R.transpose());
+    Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
+    r.head<3>() = w / noise_->rotation_rad;
+    r.tail<3>() = (obs_.t - t) / noise_->translation;
+    if (!jacobians) return true;
+    // d r_rot = -Jr^-1(w) R e / sigma_r; d r_t = -dt / sigma_t with
+    // dt = R [ca]x e + s dlb (+ direct terms of each parameter).
+    const Eigen::Matrix3d A = -so3_right_jacobian_inverse(w) * rot.R / noise_->rotation_rad;
+    const Eigen::Matrix3d B = rot.R * skew(ca);
+    const double it = -1.0 / noise_->translation;
+    using J6 = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
+    const auto rotation_column = [&](int k, const Eigen::Vector3d& dlb) {
+      Eigen::Matrix<double, 6, 1> c;
+      c.head<3>() = A * rot.e.col(k);
+      c.tail<3>() = it * (B * rot.e.col(k) + s * dlb);
+      return c;
+    };
+    if (jacobians[0]) {
+      Eigen::Map<J6> J(jacobians[0], 6, 2);
+      for (int k = 0; k < 2; ++k) J.col(k) = rotation_column(k, rot.dlb.col(k));
+    }
+    if (jacobians[1]) {
+      Eigen::Map<J6> J(jacobians[1], 6, 2);
+      for (int k = 0; k < 2; ++k) J.col(k) = rotation_column(2 + k, rot.dlb.col(2 + k));
+    }
+    if (jacobians[2]) {
+      Eigen::Map<J6> J(jacobians[2], 6, 2);
+      J.topRows<3>().setZero();
+      J.bottomRows<3>() = -it * rot.R * f.E;
+    }
+    if (jacobians[3]) {
+      Eigen::Map<J6> J(jacobians[3], 6, 3);
+      J.topRows<3>().setZero();
+      J.bottomRows<3>() = it * f.F;
+    }
+    if (jacobians[4]) {
+      Eigen::Map<J6> J(jacobians[4], 6, 1);
+      J.topRows<3>().setZero();
+      J.bottomRows<3>() = it * theta * rot.lb;
+    }
+    if (jacobians[5]) {
+      Eigen::Map<J6> J(jacobians[5], 6, 2);
+      J.col(0) = rotation_column(4, Eigen::Vector3d::Zero());
+      J.col(0).tail<3>() += it * h * rot.lb;
+      J.col(1).head<3>().setZero();
+      J.col(1).tail<3>() = it * rot.lb;
+    }
+    return true;
+  }
+
+ private:
+  RigidPose obs_;
+  const AxisFrame* frame_;
+  const NoiseLevel* noise_;
+};
+
+// Model rotations of the start: the observed ones corrected onto (a, b), and a rotation G
+// taking a onto b whose twist is the circular mean of theirs, so that the joint angles
+// theta_i (Rm_i = G Rot(a, theta_i)) stay near 0 and never wrap below a half turn.
+Eigen::Matrix3d start_rotations(const std::vector<RigidPose>& poses, const Eigen::Vector3d& a,
+                                const Eigen::Vector3d& b, const std::vector<bool>& active,
+                                std::vector<Eigen::Matrix3d>* Rm, std::vector<double>* theta) {
+  const int n = static_cast<int>(poses.size());
+  Rm->resize(n);
+  theta->resize(n);
+  for (int i = 0; i < n; ++i) (*Rm)[i] = smallest_rotation(poses[i].R * a, b) * poses[i].R;
+  int ref = 0;
+  while (ref < n - 1 && !active[ref]) ++ref;
+  Eigen::Matrix3d G = (*Rm)[ref];
+  double sin_sum = 0, cos_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!active[i]) continue;
+    const double phi = twist_angle(G.transpose() * (*Rm)[i], a);
+    sin_sum += std::sin(phi), cos_sum += std::cos(phi);
+  }
+  G = G * rotation_about(a, std::atan2(sin_sum, cos_sum));
+  for (int i = 0; i < n; ++i) (*theta)[i] = twist_angle(G.transpose() * (*Rm)[i], a);
+  return G;
+}
+
+ceres::LossFunction* robust_loss(JointType type, bool robust) {
+  return robust ? new ceres::CauchyLoss(std::sqrt(cauchy_scale(type))) : nullptr;
+}
+
+class AxisModel final : public Model {
+ public:
+  AxisModel(JointType type, const std::vector<RigidPose>& poses, const RevoluteJoint& start,
+            double pitch, const std::vector<bool>& active)
+      : type_(type), poses_(poses), latent_(2 * poses.size(), 0.0) {
+    const int n = static_cast<int>(poses.size());
+    std::vector<Eigen::Matrix3d> Rm;
+    std::vector<double> theta;
+    const Eigen::Matrix3d G = start_rotations(poses, start.axis_a, start.axis_b, active, &Rm, &theta);
+    Eigen::Vector3d cb = start.center_b;
+    for (int i = 0; i < n; ++i) latent_[2 * i] = theta[i];
+    pitch_ = pitch;
+    // Along-axis translation left by the revolute part: u_i = lb . (t_i - cb + R_i ca).
+    std::vector<double> along(n);
+    for (int i = 0; i < n; ++i) along[i] = start.axis_b.dot(poses[i].t - cb + Rm[i] * start.center_a);
+    if (type == JointType::helical && pitch == 0) {
+      // u_i = h theta_i + c by least squares over the active poses; c moves into cb.
+      double st = 0, su = 0, stt = 0, stu = 0, m = 0;
+      for (int i = 0; i < n; ++i) {
+        if (!active[i]) continue;
+        st += theta[i], su += along[i], stt += theta[i] * theta[i], stu += theta[i] * along[i], m += 1;
+      }
+      const double det = m * stt - st * st;
+      pitch_ = det > 1e-12 * m * m ? (m * stu - st * su) / det : 0.0;
+      cb += ((su - pitch_ * st) / std::max(m, 1.0)) * start.axis_b;
+    }
+    if (type == JointType::cylindrical)
+      for (int i = 0; i < n; ++i) latent_[2 * i + 1] = along[i];
+    frame_.anchor(start.axis_a, G, start.center_a, cb);
+  }
+
+  void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
+    reanchor();
+    noise_ = noise;
+    for (bool inliers : {true, false}) {
+      // Active poses fit everything; the others then only their own joint variables.
+      ceres::Problem problem;
+      for (std::size_t i = 0; i < poses_.size(); ++i)
+        if (active[i] == inliers) add_block(&problem, static_cast<int>(i), robust && inliers);
+      if (problem.NumResidualBlocks() == 0) continue;
+      configure(&problem, !inliers);
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_options(), &problem, &summary);
+    }
+  }
+
+  void residual(int i, double* rot2, double* trans2) const override {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    AxisCost::model_pose(frame_, params(i).data(), &R, &t);
+    *rot2 = so3_log(poses_[i].R * R.transpose()).squaredNorm();
+    *trans2 = (poses_[i].t - t).squaredNorm();
+  }
+
+  void export_to(JointFit* fit, const std::vector<bool>& active) const override {
+    fit->axis_a = la();
+    fit->axis_b = lb();
+    const double s = center_shift(active);
+    fit->center_a = ca() + s * la();
+    fit->center_b = cb() + s * lb();
+    fit->pitch = type_ == JointType::helical ? pitch_ : 0.0;
+    const int n = static_cast<int>(poses_.size());
+    fit->angles_rad.resize(n);
+    if (type_ != JointType::revolute) fit->displacements.resize(n);
+    for (int i = 0; i < n; ++i) {
+      // Relative to pose 0, in (-pi, pi].
+      fit->angles_rad[i] = std::remainder(latent_[2 * i] - latent_[0], 2 * M_PI);
+      if (type_ == JointType::helical) fit->displacements[i] = pitch_ * latent_[2 * i];
+      if (type_ == JointType::cylindrical) fit->displacements[i] = latent_[2 * i + 1];
+    }
+  }
+
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
+                   Information* info) const override;
+  void uncertainty(const Information& info, const std::vector<bool>& active,
+                   JointFit* fit) const override;
+
+ private:
+  Eigen::Vector3d la() const { return frame_.la(p_); }
+  Eigen::Matrix3d Q() const { return frame_.Q(q_); }
+  Eigen::Vector3d lb() const { return Q() * la(); }
+  Eigen::Vector3d ca() const { return frame_.ca0 + frame_.E * Eigen::Vector2d(ca_c_[0], ca_c_[1]); }
+  Eigen::Vector3d cb() const { return frame_.cb0 + frame_.F * Eigen::Vector3d(cb_c_[0], cb_c_[1], cb_c_[2]); }
+
+  std::array<const double*, 6> params(int i) const {
+    return {p_, q_, ca_c_, cb_c_, &pitch_, &latent_[2 * i]};
+  }
+
+  void reanchor() {
+    frame_.anchor(la(), Q(), ca(), cb());
+    std::fill(p_, p_ + 2, 0.0);
+    std::fill(q_, q_ + 2, 0.0);
+    std::fill(ca_c_, ca_c_ + 2, 0.0);
+    std::fill(cb_c_, cb_c_ + 3, 0.0);
+  }
+
+  // Slide along the axis putting cb nearest the mean observed origin of A (paper_estimator).
+  double center_shift(const std::vector<bool>& active) const {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (std::size_t i = 0; i < poses_.size(); ++i)
+      if (active[i]) mean += poses_[i].t, ++n;
+    return n == 0 ? 0.0 : lb().dot(mean / n - cb());
+  }
+
+  void add_block(ceres::Problem* problem, int i, bool robust) {
+    problem->AddResidualBlock(new AxisCost(poses_[i], &frame_, &noise_), robust_loss(type_, robust), p_, q_,
+                              ca_c_, cb_c_, &pitch_, &latent_[2 * i]);
+  }
+
+  // The parameters each type holds fixed; `latents_only` fixes all globals.
+  void configure(ceres::Problem* problem, bool latents_only) {
+    if (type_ != JointType::helical) problem->SetParameterBlockConstant(&pitch_);
+    if (type_ == JointType::cylindrical) problem->SetManifold(cb_c_, new ceres::SubsetManifold(3, {2}));
+    if (type_ != JointType::cylindrical) {
+      std::vector<double*> blocks;
+      problem->GetParameterBlocks(&blocks);
+      for (double* b : blocks)
+        if (b >= latent_.data() && b < latent_.data() + latent_.size())
+          problem->SetManifold(b, new ceres::SubsetManifold(2, {1}));
+    }
+    if (latents_only)
+      for (double* b : {p_, q_, ca_c_, cb_c_, &pitch_}) problem->SetParameterBlockConstant(b);
+  }
+
+  JointType type_;
+  const std::vector<RigidPose>& poses_;
+  AxisFrame frame_;
+  NoiseLevel noise_;
+  double p_[2] = {0, 0}, q_[2] = {0, 0}, ca_c_[2] = {0, 0}, cb_c_[3] = {0, 0, 0};
+  double pitch_ = 0;
+  std::vector<double> latent_;  // per pose: theta_i, slide d_i
+};
+
+bool AxisModel::information(const NoiseLevel& noise, const std::vector<bool>& active,
+                            Information* info) const {
+  AxisModel& self = const_cast<AxisModel&>(*this);
+  self.reanchor();
+  self.noise_ = noise;
+  ceres::Problem problem;
+  std::vector<double*> latents;
+  for (std::size_t i = 0; i < poses_.size(); ++i) {
+    if (!active[i]) continue;
+    self.add_block(&problem, static_cast<int>(i), false);
+    latents.push_back(&self.latent_[2 * i]);
+  }
+  if (latents.size() < 3) return false;
+  self.configure(&problem, false);
+  std::vector<double*> globals{self.p_, self.q_, self.ca_c_, self.cb_c_};
+  if (type_ == JointType::helical) globals.push_back(&self.pitch_);
+  const int latent_size = type_ == JointType::cylindrical ? 2 : 1;
+  *info = schur_information(jacobian(&problem, globals, latents), tangent_size(problem, globals),
+                            latent_size, 6);
+  return true;
+}
+
+void AxisModel::uncertainty(const Information& info, const std::vector<bool>& active,
+                            JointFit* fit) const {
+  // Covariance of the globals: inverse Fisher information of the whitened inlier residuals
+  // (Gauss-Newton), the per-pose joint variables eliminated by the Schur complement. At the
+  // anchor (p = q = 0): d la = E dp, d lb = Q E dp - Q [la]x E dq (AxisRotation).
+  const Eigen::MatrixXd& C = info.covariance;
+  const int num_global = static_cast<int>(C.rows());
+  const Eigen::Vector3d a = la(), b = lb();
+  const Eigen::Matrix3d Qm = Q();
+  const Eigen::Matrix3d Pa = Eigen::Matrix3d::Identity() - a * a.transpose();
+  const Eigen::Matrix3d Pb = Eigen::Matrix3d::Identity() - b * b.transpose();
+  Eigen::MatrixXd Da = Eigen::MatrixXd::Zero(3, num_global), Db = Eigen::MatrixXd::Zero(3, num_global);
+  Da.leftCols(2) = frame_.E;
+  Db.leftCols(2) = Qm * frame_.E;
+  Db.middleCols(2, 2) = -Qm * skew(a) * frame_.E;
+  // Reported centers: ca + s la, cb + s lb; their displacement perpendicular to the axis.
+  const double s = center_shift(active);
+  Eigen::MatrixXd Ma = s * Pa * Da, Mb = s * Pb * Db;
+  Ma.middleCols(4, 2) += Pa * frame_.E;
+  const int cb_size = type_ == JointType::cylindrical ? 2 : 3;
+  Mb.middleCols(6, cb_size) += Pb * frame_.F.leftCols(cb_size);
+  constexpr double kRadToDeg = 180.0 / M_PI;
+  const auto rms = [&](const Eigen::MatrixXd& M) { return std::sqrt(std::max(0.0, (M * C * M.transpose()).trace())); };
+  fit->uncertainty.axis_a_deg = rms(Da) * kRadToDeg;
+  fit->uncertainty.axis_b_deg = rms(Db) * kRadToDeg;
+  fit->uncertainty.center_a = rms(Ma);
+  fit->uncertainty.center_b = rms(Mb);
+}
+
+// --- planar: R = Q Rot(na, theta), nb = Q na; nb . t = h ---------------------------------------
+// Rotation residual (3) and the out-of-plane translation (nb . t - h) / sigma_t (1): the
+// in-plane translation is free, so its residual is zero at its optimum and is profiled out.
+// Parameter blocks: p (2), q (2), h (1), theta (1).
+class PlanarCost final : public ceres::SizedCostFunction<4, 2, 2, 1, 1> {
+ public:
+  PlanarCost(const RigidPose& obs, const AxisFrame* frame, const NoiseLevel* noise)
+      : obs_(obs), frame_(frame), noise_(noise) {}
+
+  bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
+    const AxisRotation rot(*frame_, x[0], x[1], x[3][0]);
+    const Eigen::Vector3d w = so3_log(obs_.R * rot.R.transpose());
+    Eigen::Map<Eigen::Vector4d> r(residuals);
+    r.head<3>() = w / noise_->rotation_rad;
+    r[3] = (rot.lb.dot(obs_.t) - x[2][0]) / noise_->translation;
+    if (!jacobians) return true;
+    const Eigen::Matrix3d A = -so3_right_jacobian_inverse(w) * rot.R / noise_->rotation_rad;
+    const double it = 1.0 / noise_->translation;
+    using J4 = Eigen::Matrix<double, 4, Eigen::Dynamic, Eigen::RowMajor>;
+    for (int b = 0; b < 2; ++b) {
+      if (!jacobians[b]) continue;
+      Eigen::Map<J4> J(jacobians[b], 4, 2);
+      for (int k = 0; k < 2; ++k) {
+        J.col(k).head<3>() = A * rot.e.col(2 * b + k);
+        J(3, k) = it * rot.dlb.col(2 * b + k).dot(obs_.t);
+      }
+    }
+    if (jacobians[2]) {
+      Eigen::Map<Eigen::Vector4d> J(jacobians[2]);
+      J << 0, 0, 0, -it;
+    }
+    if (jacobians[3]) {
+      Eigen::Map<Eigen::Vector4d> J(jacobians[3]);
+      J.head<3>() = A * rot.e.col(4);
+      J[3] = 0;
+    }
+    return true;
+  }
+
+ private:
+  RigidPose obs_;
+  const AxisFrame* frame_;
+  const NoiseLevel* noise_;
+};
+
+class PlanarModel final : public Model {
+ public:
+  PlanarModel(const std::vector<RigidPose>& poses, const AxisPair& start, const std::vector<bool>& active)
+      : poses_(poses), theta_(poses.size(), 0.0) {
+    std::vector<Eigen::Matrix3d> Rm;
+    const Eigen::Matrix3d G = start_rotations(poses, start.axis_a, start.axis_b, active, &Rm, &theta_);
+    frame_.anchor(start.axis_a, G, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    std::vector<double> heights;
+    for (std::size_t i = 0; i < poses.size(); ++i)
+      if (active[i]) heights.push_back(start.axis_b.dot(poses[i].t));
+    if (!heights.empty()) {
+      std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+      h_ = heights[heights.size() / 2];
+    }
+  }
+
+  void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
+    reanchor();
+    noise_ = noise;
+    for (bool inliers : {true, false}) {
+      ceres::Problem problem;
+      for (std::size_t i = 0; i < poses_.size(); ++i)
+        if (active[i] == inliers) add_block(&problem, i, robust && inliers);
+      if (problem.NumResidualBlocks() == 0) continue;
+      if (!inliers)
+        for (double* b : {p_, q_, &h_}) problem.SetParameterBlockConstant(b);
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_options(), &problem, &summary);
+    }
+  }
+
+  void residual(int i, double* rot2, double* trans2) const override {
+    const AxisRotation rot(frame_, p_, q_, theta_[i]);
+    *rot2 = so3_log(poses_[i].R * rot.R.transpose()).squaredNorm();
+    *trans2 = std::pow(rot.lb.dot(poses_[i].t) - h_, 2);
+  }
+
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
+                   Information* info) const override {
+    PlanarModel& self = const_cast<PlanarModel&>(*this);
+    self.reanchor();
+    self.noise_ = noise;
+    ceres::Problem problem;
+    std::vector<double*> latents;
+    for (std::size_t i = 0; i < poses_.size(); ++i) {
+      if (!active[i]) continue;
+      self.add_block(&problem, i, false);
+      latents.push_back(&self.theta_[i]);
+    }
+    if (latents.size() < 3) return false;
+    *info = schur_information(jacobian(&problem, {self.p_, self.q_, &self.h_}, latents), 5, 1, 4);
+    return true;
+  }
+
+  void export_to(JointFit* fit, const std::vector<bool>&) const override {
+    const Eigen::Vector3d na = frame_.la(p_), nb = frame_.Q(q_) * na;
+    fit->axis_a = na;
+    fit->axis_b = nb;
+    fit->center_b = h_ * nb;
+    const int n = static_cast<int>(poses_.size());
+    fit->angles_rad.resize(n);
+    for (int i = 0; i < n; ++i) fit->angles_rad[i] = std::remainder(theta_[i] - theta_[0], 2 * M_PI);
+  }
+
+ private:
+  void reanchor() {
+    frame_.anchor(frame_.la(p_), frame_.Q(q_), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    std::fill(p_, p_ + 2, 0.0);
+    std::fill(q_, q_ + 2, 0.0);
+  }
+  void add_block(ceres::Problem* problem, std::size_t i, bool robust) {
+    problem->AddResidualBlock(new PlanarCost(poses_[i], &frame_, &noise_), robust_loss(JointType::planar, robust),
+                              p_, q_, &h_, &theta_[i]);
+  }
+
+  const std::vector<RigidPose>& poses_;
+  AxisFrame frame_;
+  NoiseLevel noise_;
+  double p_[2] = {0, 0}, q_[2] = {0, 0};
+  double h_ = 0;
+  std::vector<double> theta_;
+};
+
+// --- spherical: R_i free, t = cb - R_i ca -----------------------------------------------------
+// Parameter blocks: ca (3), cb (3), and per pose d (3) with R_i = R0_i exp([d]x) (R0_i the
+// anchor, re-set before every solve).
+class SphericalCost final : public ceres::SizedCostFunction<6, 3, 3, 3> {
+ public:
+  SphericalCost(const RigidPose& obs, const Eigen::Matrix3d* R0, const NoiseLevel* noise)
+      : obs_(obs), R0_(R0), noise_(noise) {}
+
+  bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
+    const Eigen::Map<const Eigen::Vector3d> ca(x[0]), cb(x[1]), d(x[2]);
+    const Eigen::Matrix3d R = *R0_ * so3_exp(d);
+    const Eigen::Vector3d w = so3_log(obs_.R * R.transpose());
+    Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
+    r.head<3>() = w / noise_->rotation_rad;
+    r.tail<3>() = (obs_.t - (cb - R * ca)) / noise_->translation;
+    if (!jacobians) return true;
+    const double it = 1.0 / noise_->translation;
+    using J6 = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
+    if (jacobians[0]) {
+      Eigen::Map<J6> J(jacobians[0]);
+      J.topRows<3>().setZero();
+      J.bottomRows<3>() = it * R;
+    }
+    if (jacobians[1]) {
+      Eigen::Map<J6> J(jacobians[1]);
+      J.topRows<3>().setZero();
+      J.bottomRows<3>() = -it * Eigen::Matrix3d::Identity();
+    }
+    if (jacobians[2]) {
+      // e = Jr(d) dd; d r_rot = -Jr^-1(w) R e / sigma_r; d t = R [ca]x e.
+      const Eigen::Matrix3d e = so3_right_jacobian(d);
+      Eigen::Map<J6> J(jacobians[2]);
+      J.topRows<3>() = -so3_right_jacobian_inverse(w) * R * e / noise_->rotation_rad;
+      J.bottomRows<3>() = -it * R * skew(ca) * e;
+    }
+    return true;
+  }
+
+ private:
+  RigidPose obs_;
+  const Eigen::Matrix3d* R0_;
+  const NoiseLevel* noise_;
+};
+
+class SphericalModel final : public Model {
+ public:
+  SphericalModel(const std::vector<RigidPose>& poses, const std::vector<bool>& active)
+      : poses_(poses), R0_(poses.size()), d_(3 * poses.size(), 0.0) {
+    for (std::size_t i = 0; i < poses.size(); ++i) R0_[i] = poses[i].R;
+    // Start: linear least squares of t_i = cb - R_i ca over the active poses (minimum norm:
+    // for a revolute motion the center is free along the axis).
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Vector6d g = Vector6d::Zero();
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      if (!active[i]) continue;
+      Eigen::Matrix<double, 3, 6> A;
+      A << -poses[i].R, Eigen::Matrix3d::Identity();
+      H += A.transpose() * A;
+      g += A.transpose() * poses[i].t;
+    }
+    const Vector6d x = H.completeOrthogonalDecomposition().solve(g);
+    for (int k = 0; k < 3; ++k) ca_[k] = x[k], cb_[k] = x[3 + k];
+  }
+
+  void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
+    reanchor();
+    noise_ = noise;
+    // The active poses fit the centers; the others then only their own rotation.
+    for (bool inliers : {true, false}) {
+      ceres::Problem problem;
+      for (std::size_t i = 0; i < poses_.size(); ++i)
+        if (active[i] == inliers) add_block(&problem, i, robust && inliers);
+      if (problem.NumResidualBlocks() == 0) continue;
+      if (!inliers) {
+        problem.SetParameterBlockConstant(ca_);
+        problem.SetParameterBlockConstant(cb_);
+      }
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_options(), &problem, &summary);
+    }
+  }
+
+  void residual(int i, double* rot2, double* trans2) const override {
+    const Eigen::Matrix3d R = rotation(i);
+    *rot2 = so3_log(poses_[i].R * R.transpose()).squaredNorm();
+    *trans2 = (poses_[i].t - (Eigen::Vector3d(cb_) - R * Eigen::Vector3d(ca_))).squaredNorm();
+  }
+
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
+                   Information* info) const override {
+    SphericalModel& self = const_cast<SphericalModel&>(*this);
+    self.reanchor();
+    self.noise_ = noise;
+    ceres::Problem problem;
+    std::vector<double*> latents;
+    for (std::size_t i = 0; i < poses_.size(); ++i) {
+      if (!active[i]) continue;
+      self.add_block(&problem, i, false);
+      latents.push_back(&self.d_[3 * i]);
+    }
+    if (latents.size() < 3) return false;
+    *info = schur_information(jacobian(&problem, {self.ca_, self.cb_}, latents), 6, 3, 6);
+    return true;
+  }
+
+  void export_to(JointFit* fit, const std::vector<bool>&) const override {
+    fit->center_a = Eigen::Vector3d(ca_[0], ca_[1], ca_[2]);
+    fit->center_b = Eigen::Vector3d(cb_[0], cb_[1], cb_[2]);
+  }
+
+ private:
+  Eigen::Matrix3d rotation(int i) const { return R0_[i] * so3_exp(Eigen::Vector3d(&d_[3 * i])); }
+  void reanchor() {
+    for (std::size_t i = 0; i < poses_.size(); ++i) R0_[i] = rotation(static_cast<int>(i));
+    std::fill(d_.begin(), d_.end(), 0.0);
+  }
+  void add_block(ceres::Problem* problem, std::size_t i, bool robust) {
+    problem->AddResidualBlock(new SphericalCost(poses_[i], &R0_[i], &noise_),
+                              robust_loss(JointType::spherical, robust), ca_, cb_, &d_[3 * i]);
+  }
+
+  const std::vector<RigidPose>& poses_;
+  NoiseLevel noise_;
+  double ca_[3], cb_[3];
+  std::vector<Eigen::Matrix3d> R0_;
+  std::vector<double> d_;
+};
+
+std::unique_ptr<Model> make_model(JointType type, const std::vector<RigidPose>& poses,
+                                  const JointFitStart& fit_start, const JointFit* previous,
+                                  std::vector<bool>* active) {
+  if (type == JointType::rigid || type == JointType::prismatic) {
+    active->assign(poses.size(), true);
+    return std::make_unique<RigidPrismaticModel>(type, poses);
+  }
+  RevoluteJoint start;
+  double pitch = 0;
+  if (previous) {
+    *active = std::vector<bool>(previous->outlier.size());
+    for (std::size_t i = 0; i < active->size(); ++i) (*active)[i] = !previous->outlier[i];
+    start = RevoluteJoint{previous->axis_a, previous->axis_b, previous->center_a, previous->center_b};
+    pitch = previous->pitch;
+  } else {
+    *active = fit_start.active;
+    start = fit_start.joint;
+  }
+  switch (type) {
+    case JointType::spherical:
+      return std::make_unique<SphericalModel>(poses, *active);
+    case JointType::planar:
+      return std::make_unique<PlanarModel>(poses, AxisPair{start.axis_a, start.axis_b}, *active);
+    default:
+      return std::make_unique<AxisModel>(type, poses, start, pitch, *active);
+  }
+}
+
+double square(double x) { return x * x; }
+
+JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
+                 const JointFitStart& fit_start, const JointFit* previous) {
+  const int n = static_cast<int>(poses.size());
+  std::vector<bool> active;
+  std::unique_ptr<Model> model = make_model(type, poses, fit_start, previous, &active);
+  NoiseLevel noise = options.noise;
+  const NoiseLevel& start = fit_start.noise;
+  if (!(noise.rotation_rad > 0)) noise.rotation_rad = start.rotation_rad;
+  if (!(noise.translation > 0)) noise.translation = start.translation;
+  const double threshold = outlier_threshold(type);
+
+  JointFit fit;
+  fit.type = type;
+  std::vector<double> rot2(n), trans2(n), s(n);
+  const auto evaluate = [&]() {
+    for (int i = 0; i < n; ++i) {
+      model->residual(i, &rot2[i], &trans2[i]);
+      s[i] = rot2[i] / square(noise.rotation_rad) + trans2[i] / square(noise.translation);
+    }
+  };
+  // Unbiased noise from the inliers (joint_models.hpp): sum of squares over residual dof.
+  Information info;
+  bool have_info = false;
+  const auto estimate_noise = [&](const std::vector<bool>& inlier) {
+    int m = 0;
+    double sr = 0, st = 0;
+    for (int i = 0; i < n; ++i)
+      if (inlier[i]) sr += rot2[i], st += trans2[i], ++m;
+    const int values_per_pose = type == JointType::planar ? 1 : 3;
+    have_info = model->information(noise, inlier, &info);
+    const double hat_r = have_info ? info.hat_rotation : 3.0;
+    const double hat_t = have_info ? info.hat_translation : type == JointType::prismatic ? 4.0 + m : 3.0;
+    const double dof_r = 3 * m - hat_r;
+    const double dof_t = values_per_pose * m - hat_t;
+    NoiseLevel e = noise;
+    fit.noise_estimable[0] = dof_r >= std::max(3.0, 0.3 * m);
+    fit.noise_estimable[1] = dof_t >= std::max(3.0, 0.1 * values_per_pose * m);
+    if (fit.noise_estimable[0]) e.rotation_rad = std::max(std::sqrt(sr / dof_r), 1e-9);
+    if (fit.noise_estimable[1]) e.translation = std::max(std::sqrt(st / dof_t), 1e-9 * (1.0 + start.translation));
+    return e;
+  };
+  // One least-squares fit of the active poses; only when a pose then lies beyond the outlier
+  // threshold, the robust (Cauchy) fit of all poses decides the inliers and least squares is
+  // repeated on them (so clean data is fitted with full efficiency, and no pose is left out
+  // for good by an earlier decision).
+  const auto fit_once = [&]() {
+    model->solve(noise, false, active);
+    evaluate();
+    const bool clean = std::none_of(s.begin(), s.end(), [&](double x) { return x > threshold; });
+    if (!options.robust || clean) {
+      if (std::find(active.begin(), active.end(), false) == active.end()) return;
+      // Poses the start left out fit as well as the rest: take them back.
+      active.assign(n, true);
+      model->solve(noise, false, active);
+      evaluate();
+      return;
+    }
+    model->solve(noise, true, std::vector<bool>(n, true));
+    evaluate();
+    for (int i = 0; i < n; ++i) active[i] = s[i] <= threshold;
+    if (std::count(active.begin(), active.end(), true) < 3) return;
+    model->solve(noise, false, active);
+    evaluate();
+  };
+
+  const int rounds = options.estimate_noise ? std::max(1, options.max_noise_rounds) : 1;
+  for (int round = 0; round < rounds; ++round) {
+    fit_once();
+    if (!options.estimate_noise) break;
+    std::vector<bool> inlier(n);
+    for (int i = 0; i < n; ++i) inlier[i] = !options.robust || s[i] <= threshold;
+    const NoiseLevel e = estimate_noise(inlier);
+    const bool converged = std::abs(e.rotation_rad / noise.rotation_rad - 1) < kNoiseTolerance &&
+                           std::abs(e.translation / noise.translation - 1) < kNoiseTolerance;
+    noise = e;
+    if (converged) break;
+    evaluate();  // whitened with the new noise for the next round's outlier test
+  }
+  fit.noise = noise;
+  fit.outlier.resize(n);
+  fit.rotation_residual_rad.resize(n);
+  fit.translation_residual.resize(n);
+  fit.squared_residual = s;
+  fit.chi2 = 0;
+  std::vector<bool> inlier(n);
+  for (int i = 0; i < n; ++i) {
+    fit.outlier[i] = options.robust && s[i] > threshold;
+    fit.num_outliers += fit.outlier[i];
+    fit.rotation_residual_rad[i] = std::sqrt(rot2[i]);
+    fit.translation_residual[i] = std::sqrt(trans2[i]);
+    fit.chi2 += std::min(s[i], outlier_cost(n));
+    inlier[i] = !fit.outlier[i];
+  }
+  fit.noise_estimate = estimate_noise(inlier);
+  fit.num_parameters = joint_parameter_count(type, n);
+  fit.bic = fit.chi2 + fit.num_parameters * std::log(6.0 * n);
+  model->export_to(&fit, inlier);
+  if (have_info) model->uncertainty(info, inlier, &fit);
+  return fit;
+}
+
+}  // namespace
+
+const char* joint_type_name(JointType type) {
+  switch (type) {
+    case JointType::rigid: return "rigid";
+    case JointType::prismatic: return "prismatic";
+    case JointType::revolute: return "revolute";
+    case JointType::helical: return "helical";
+    case JointType::cylindrical: return "cylindrical";
+    case JointType::spherical: return "spherical";
+    case JointType::planar: return "planar";
+  }
+  return "?";
+}
+
+bool parse_joint_type(const std::string& name, JointType* type) {
+  for (JointType t : kAllJointTypes)
+    if (name == joint_type_name(t)) {
+      *type = t;
+      return true;
+    }
+  return false;
+}
+
+int joint_parameter_count(JointType type, int n) {
+  switch (type) {
+    case JointType::rigid: return 6;
+    case JointType::prismatic: return 7 + n;
+    case JointType::revolute: return 9 + n;
+    case JointType::helical: return 10 + n;
+    case JointType::cylindrical: return 8 + 2 * n;
+    case JointType::spherical: return 6 + 3 * n;
+    case JointType::planar: return 5 + 3 * n;
+  }
+  return 0;
+}
+
+double outlier_cost(int num_poses) { return 6.0 * std::log(6.0 * std::max(num_poses, 1)); }
+
+double outlier_threshold(JointType type) {
+  return type == JointType::planar ? kChi2Quantile4 : kChi2Quantile6;
+}
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Least-median start robust to outlier poses: the relative motion of two poses of a revolute
+// joint is a pure rotation about the axis, in A's frame R_i^T R_j = Rot(la, dphi) and
+// R_i^T (t_j - t_i) = (I - R_i^T R_j) ca, so each pose pair gives a joint hypothesis
+// (la, ca; lb = R_i la, cb = R_i ca + t_i). Hypotheses from random pairs (fixed seed) are scored
+// by the medians of the rotation and translation residuals of the poses (each relative to the
+// best median over the hypotheses, so that neither unit dominates); the best one is returned.
+RevoluteJoint least_median_revolute(const std::vector<RigidPose>& poses) {
+  const int n = static_cast<int>(poses.size());
+  constexpr int kHypotheses = 40, kScored = 100;
+  std::vector<RigidPose> scored;  // evenly spread subset scoring the hypotheses
+  for (int k = 0; k < std::min(n, kScored); ++k) scored.push_back(poses[static_cast<std::size_t>(k) * n / std::min(n, kScored)]);
+  std::mt19937 rng(12345);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  std::vector<RevoluteJoint> hypotheses;
+  std::vector<double> med_rot, med_trans;
+  for (int h = 0; h < 4 * kHypotheses && static_cast<int>(hypotheses.size()) < kHypotheses; ++h) {
+    const int i = pick(rng), j = pick(rng);
+    if (i == j) continue;
+    const Eigen::Matrix3d R_rel = poses[i].R.transpose() * poses[j].R;
+    const Eigen::AngleAxisd aa(R_rel);
+    if (!(aa.angle() > 1e-6)) continue;
+    const Eigen::Vector3d t_rel = poses[i].R.transpose() * (poses[j].t - poses[i].t);
+    RevoluteJoint joint;
+    joint.axis_a = aa.axis();
+    joint.center_a = (Eigen::Matrix3d::Identity() - R_rel).jacobiSvd(Eigen::ComputeFullU | Eigen::ComputeFullV).solve(t_rel);
+    joint.axis_b = poses[i].R * joint.axis_a;
+    joint.center_b = poses[i].R * joint.center_a + poses[i].t;
+    std::vector<double> rot, trans;
+    for (const auto& f : fit_poses(scored, joint)) {
+      rot.push_back(f.rotation_residual_deg);
+      trans.push_back(f.translation_residual);
+    }
+    hypotheses.push_back(joint);
+    med_rot.push_back(median(rot));
+    med_trans.push_back(median(trans));
+  }
+  if (hypotheses.empty()) return estimate_revolute(poses).joint;
+  const double best_rot = std::max(*std::min_element(med_rot.begin(), med_rot.end()), 1e-12);
+  const double best_trans = std::max(*std::min_element(med_trans.begin(), med_trans.end()), 1e-12);
+  std::size_t best = 0;
+  for (std::size_t h = 1; h < hypotheses.size(); ++h)
+    if (med_rot[h] / best_rot + med_trans[h] / best_trans < med_rot[best] / best_rot + med_trans[best] / best_trans)
+      best = h;
+  return hypotheses[best];
+}
+
+}  // namespace
+
+JointFitStart joint_fit_start(const std::vector<RigidPose>& poses) {
+  const int n = static_cast<int>(poses.size());
+  JointFitStart s;
+  s.active.assign(n, true);
+  RevoluteEstimate estimate = estimate_revolute(poses);
+  std::vector<PoseFit> fits = n >= 3 ? fit_poses(poses, least_median_revolute(poses)) : estimate.poses;
+  // Median of a 2-D (rotation) / 3-D (translation) Gaussian residual magnitude: 1.177 / 1.538
+  // sigma; poses beyond 4 sigma are dropped and the closed form refitted without them.
+  const auto screen = [&](bool rotation) {
+    std::vector<double> r;
+    for (const auto& f : fits) r.push_back(rotation ? f.rotation_residual_deg : f.translation_residual);
+    std::vector<double> sorted = r;
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+    const double sigma = sorted[n / 2] / (rotation ? 1.177 : 1.538);
+    std::vector<bool> keep(n);
+    int kept = 0;
+    for (int i = 0; i < n; ++i) kept += (keep[i] = s.active[i] && r[i] <= 4.0 * sigma);
+    if (kept < std::max(3, n / 2)) return;  // no clear majority: left to the robust fit
+    std::vector<RigidPose> subset;
+    for (int i = 0; i < n; ++i)
+      if (keep[i]) subset.push_back(poses[i]);
+    estimate = estimate_revolute(subset);
+    s.active = keep;
+    fits = fit_poses(poses, estimate.joint);
+  };
+  if (n >= 3) {
+    screen(true);
+    screen(false);
+  }
+  s.joint = estimate.joint;
+  double extent = 0;
+  for (const auto& p : poses) extent = std::max(extent, p.t.norm());
+  // Floors keep the whitening finite for noise-free input: 1e-6 rad, 1e-9 of the extent.
+  const double rot = estimate.uncertainty.rotation_noise_deg * M_PI / 180.0;
+  const double trans = estimate.uncertainty.translation_noise;
+  s.noise.rotation_rad = std::isfinite(rot) ? std::max(rot, 1e-6) : 1e-6;
+  s.noise.translation = std::isfinite(trans) ? std::max(trans, 1e-9 * (1.0 + extent)) : 1e-9 * (1.0 + extent);
+  return s;
+}
+
+JointFit fit_joint(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
+                   const JointFitStart* start) {
+  if (start) return run_fit(type, poses, options, *start, nullptr);
+  return run_fit(type, poses, options, joint_fit_start(poses), nullptr);
+}
+
+JointFit refit_joint(const JointFit& previous, const std::vector<RigidPose>& poses,
+                     const JointFitOptions& options) {
+  JointFitStart start;
+  start.noise = previous.noise;
+  return run_fit(previous.type, poses, options, start, &previous);
+}
+
+}  // namespace jointscan

@@ -1,0 +1,651 @@
+#include "jointscan/io/ply.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <sstream>
+#include <system_error>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/io/atomic_file.hpp"
+
+namespace jointscan {
+namespace {
+
+// ---------------------------------------------------------------------------------- header
+
+enum class Type { i8, u8, i16, u16, i32, u32, f32, f64 };
+
+std::size_t type_size(Type t) {
+  switch (t) {
+    case Type::i8: case Type::u8: return 1;
+    case Type::i16: case Type::u16: return 2;
+    case Type::i32: case Type::u32: case Type::f32: return 4;
+    case Type::f64: return 8;
+  }
+  return 0;
+}
+
+bool is_integer(Type t) { return t != Type::f32 && t != Type::f64; }
+
+bool parse_type(const std::string& s, Type* t) {
+  static const std::pair<const char*, Type> kNames[] = {
+      {"char", Type::i8},     {"int8", Type::i8},     {"uchar", Type::u8},   {"uint8", Type::u8},
+      {"short", Type::i16},   {"int16", Type::i16},   {"ushort", Type::u16}, {"uint16", Type::u16},
+      {"int", Type::i32},     {"int32", Type::i32},   {"uint", Type::u32},   {"uint32", Type::u32},
+      {"float", Type::f32},   {"float32", Type::f32}, {"double", Type::f64}, {"float64", Type::f64}};
+  for (const auto& [name, type] : kNames)
+    if (s == name) {
+      *t = type;
+      return true;
+    }
+  return false;
+}
+
+// Where a vertex property goes in the PointCloud.
+enum class Slot { skip, x, y, z, nx, ny, nz, red, green, blue, confidence, label };
+
+Slot vertex_slot(const std::string& name) {
+  static const std::pair<const char*, Slot> kNames[] = {
+      {"x", Slot::x},          {"y", Slot::y},           {"z", Slot::z},
+      {"nx", Slot::nx},        {"ny", Slot::ny},         {"nz", Slot::nz},
+      {"red", Slot::red},      {"green", Slot::green},   {"blue", Slot::blue},
+      {"diffuse_red", Slot::red}, {"diffuse_green", Slot::green}, {"diffuse_blue", Slot::blue},
+      {"confidence", Slot::confidence}, {"label", Slot::label}};
+  for (const auto& [n, slot] : kNames)
+    if (name == n) return slot;
+  return Slot::skip;
+}
+
+struct Property {
+  std::string name;
+  bool is_list = false;
+  Type count_type = Type::u8;  // lists only
+  Type type = Type::f32;       // scalar type, or the list's value type
+  Slot slot = Slot::skip;      // vertex element only
+};
+
+struct Element {
+  std::string name;
+  std::size_t count = 0;
+  std::vector<Property> props;
+};
+
+enum class Format { ascii, binary_le, binary_be };
+
+struct Header {
+  Format format = Format::ascii;
+  std::vector<Element> elements;
+  int grid_rows = 0, grid_cols = 0;  // from `obj_info num_rows / num_cols`
+  std::size_t data_offset = 0;
+};
+
+Header parse_header(const std::string& path, const std::string& buf) {
+  auto fail = [&](int line, const std::string& what) -> void {
+    throw InputError(located(path, line, what));
+  };
+  if (buf.empty()) fail(0, "empty file, not a PLY");
+  if (buf.compare(0, 4, "ply\n") != 0 && buf.compare(0, 5, "ply\r\n") != 0)
+    fail(0, "not a PLY file (it does not start with the line 'ply')");
+  Header h;
+  bool have_format = false;
+  std::size_t pos = 0;
+  int line_no = 0;
+  while (true) {
+    const std::size_t eol = buf.find('\n', pos);
+    if (eol == std::string::npos) fail(0, "PLY header has no 'end_header' line (truncated?)");
+    std::string line = buf.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream in(line);
+    std::string word;
+    in >> word;
+    if (line_no == 1 || word.empty() || word == "comment") continue;
+    if (word == "end_header") break;
+    if (word == "format") {
+      std::string fmt, version;
+      in >> fmt >> version;
+      if (fmt == "ascii") h.format = Format::ascii;
+      else if (fmt == "binary_little_endian") h.format = Format::binary_le;
+      else if (fmt == "binary_big_endian") h.format = Format::binary_be;
+      else fail(line_no, "unsupported PLY format '" + fmt + "'");
+      have_format = true;
+    } else if (word == "obj_info") {
+      std::string key;
+      long value = 0;
+      if (in >> key >> value) {
+        if (key == "num_rows") h.grid_rows = static_cast<int>(value);
+        if (key == "num_cols") h.grid_cols = static_cast<int>(value);
+      }
+    } else if (word == "element") {
+      Element e;
+      long long count = -1;
+      if (!(in >> e.name >> count) || count < 0)
+        fail(line_no, "malformed element line '" + line + "'");
+      e.count = static_cast<std::size_t>(count);
+      h.elements.push_back(e);
+    } else if (word == "property") {
+      if (h.elements.empty()) fail(line_no, "property before any element");
+      Property p;
+      std::string type_name;
+      in >> type_name;
+      if (type_name == "list") {
+        std::string count_name, value_name;
+        in >> count_name >> value_name >> p.name;
+        p.is_list = true;
+        if (!parse_type(count_name, &p.count_type) || !is_integer(p.count_type))
+          fail(line_no, "unsupported list count type '" + count_name + "'");
+        if (!parse_type(value_name, &p.type))
+          fail(line_no, "unsupported property type '" + value_name + "'");
+      } else {
+        in >> p.name;
+        if (!parse_type(type_name, &p.type))
+          fail(line_no, "unsupported property type '" + type_name + "'");
+      }
+      if (p.name.empty()) fail(line_no, "property without a name");
+      Element& e = h.elements.back();
+      if (e.name == "vertex") {
+        p.slot = vertex_slot(p.name);
+        if (p.slot != Slot::skip && p.is_list)
+          fail(line_no, "vertex property '" + p.name + "' must not be a list");
+      }
+      e.props.push_back(p);
+    }  // other header lines (obj_info keys we do not use, vendor extensions) are skipped
+  }
+  if (!have_format) fail(0, "PLY header has no 'format' line");
+  h.data_offset = pos;
+  return h;
+}
+
+// ------------------------------------------------------------------------------ data input
+
+// Reads values from the binary body; `swap` for big-endian files on this little-endian host.
+class BinaryInput {
+ public:
+  BinaryInput(const std::string& buf, std::size_t offset, bool swap)
+      : p_(buf.data() + offset), end_(buf.data() + buf.size()), swap_(swap) {}
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+  bool has(std::size_t n) const { return remaining() >= n; }
+
+  // Caller has checked has(type_size(t)).
+  double value(Type t) {
+    switch (t) {
+      case Type::i8: return static_cast<std::int8_t>(*p_++);
+      case Type::u8: return static_cast<std::uint8_t>(*p_++);
+      case Type::i16: return get<std::int16_t>();
+      case Type::u16: return get<std::uint16_t>();
+      case Type::i32: return get<std::int32_t>();
+      case Type::u32: return get<std::uint32_t>();
+      case Type::f32: return get<float>();
+      case Type::f64: return get<double>();
+    }
+    return 0;
+  }
+  bool only_whitespace_left() const {
+    return std::all_of(p_, end_, [](char c) { return c == '\n' || c == '\r' || c == ' '; });
+  }
+  // Fixed-size records: the value of type t at `at`, and skipping whole records.
+  const char* position() const { return p_; }
+  void advance(std::size_t n) { p_ += n; }
+  double value_at(const char* at, Type t) const {
+    switch (t) {
+      case Type::i8: return static_cast<std::int8_t>(*at);
+      case Type::u8: return static_cast<std::uint8_t>(*at);
+      case Type::i16: return get_at<std::int16_t>(at);
+      case Type::u16: return get_at<std::uint16_t>(at);
+      case Type::i32: return get_at<std::int32_t>(at);
+      case Type::u32: return get_at<std::uint32_t>(at);
+      case Type::f32: return get_at<float>(at);
+      case Type::f64: return get_at<double>(at);
+    }
+    return 0;
+  }
+
+ private:
+  template <typename T>
+  T get_at(const char* at) const {
+    char bytes[sizeof(T)];
+    std::memcpy(bytes, at, sizeof(T));
+    if (swap_) std::reverse(bytes, bytes + sizeof(T));
+    T v;
+    std::memcpy(&v, bytes, sizeof(T));
+    return v;
+  }
+  template <typename T>
+  T get() {
+    const T v = get_at<T>(p_);
+    p_ += sizeof(T);
+    return v;
+  }
+  const char* p_;
+  const char* end_;
+  bool swap_;
+};
+
+// Whitespace-separated numbers of an ASCII body (line structure is not significant).
+class AsciiInput {
+ public:
+  AsciiInput(const std::string& buf, std::size_t offset)
+      : p_(buf.data() + offset), end_(buf.data() + buf.size()) {}
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
+
+  // False at the end of the data; throws (via `bad`) for a token that is not a number.
+  bool next(double* v, std::string* bad) {
+    while (p_ < end_ && is_space(*p_)) ++p_;
+    if (p_ == end_) return false;
+    const char* start = p_;
+    if (*p_ == '+') ++p_;  // from_chars does not take a leading '+'
+    const auto [ptr, ec] = std::from_chars(p_, end_, *v);
+    if ((ec != std::errc() && ec != std::errc::result_out_of_range) ||
+        (ptr < end_ && !is_space(*ptr))) {
+      const char* stop = start;
+      while (stop < end_ && !is_space(*stop) && stop - start < 20) ++stop;
+      *bad = std::string(start, stop);
+      return false;
+    }
+    p_ = ptr;
+    return true;
+  }
+  bool only_whitespace_left() {
+    while (p_ < end_ && is_space(*p_)) ++p_;
+    return p_ == end_;
+  }
+
+ private:
+  static bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
+  const char* p_;
+  const char* end_;
+};
+
+// Reads the whole body, element by element, into the cloud. Input is BinaryInput or
+// AsciiInput; `read(Type, double*)` returns false on truncation and throws on garbage.
+template <typename Input>
+class BodyReader {
+ public:
+  BodyReader(const std::string& path, const Header& h, Input in) : path_(path), h_(h), in_(in) {}
+
+  PointCloud read() {
+    PointCloud cloud;
+    std::size_t vertex_count = 0;
+    bool have_vertices = false;
+    for (const Element& e : h_.elements) {
+      if (e.name == "vertex") {
+        read_vertices(e, &cloud);
+        vertex_count = e.count;
+        have_vertices = true;
+      } else if (e.name == "face") {
+        if (!have_vertices) fail("the face element comes before the vertex element");
+        read_faces(e, vertex_count, &cloud);
+      } else if (e.name == "range_grid") {
+        if (!have_vertices) fail("the range_grid element comes before the vertex element");
+        read_grid(e, vertex_count, &cloud);
+      } else {
+        skip_element(e);
+      }
+    }
+    if (!in_.only_whitespace_left())
+      fail("more data after the last element than the header declares (counts do not match)");
+    return cloud;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError(located(path_, 0, what));
+  }
+  [[noreturn]] void truncated(const Element& e, std::size_t i) const {
+    fail("truncated data: the header declares " + std::to_string(e.count) + " " + e.name +
+         " items but the data ends in item " + std::to_string(i));
+  }
+
+  // A guard before allocating: every item needs at least one byte (ASCII: number + space).
+  void check_plausible(const Element& e) const {
+    std::size_t min_item = 0;
+    for (const Property& p : e.props) min_item += p.is_list ? type_size(p.count_type) : type_size(p.type);
+    if constexpr (std::is_same_v<Input, AsciiInput>) min_item = e.props.empty() ? 0 : 2 * e.props.size() - 1;
+    if (min_item > 0 && e.count > in_.remaining() / min_item + 1) truncated(e, in_.remaining() / min_item);
+  }
+
+  bool value(Type t, double* v) {
+    if constexpr (std::is_same_v<Input, AsciiInput>) {
+      std::string bad;
+      if (in_.next(v, &bad)) return true;
+      if (!bad.empty()) fail("'" + bad + "' is not a number");
+      return false;
+    } else {
+      if (!in_.has(type_size(t))) return false;
+      *v = in_.value(t);
+      return true;
+    }
+  }
+
+  // A list's length, checked to be a non-negative whole number.
+  bool list_length(const Property& p, std::size_t* n) {
+    double v;
+    if (!value(p.count_type, &v)) return false;
+    if (!(v >= 0) || v != std::floor(v) || v > 1e9) fail("bad list length " + std::to_string(v));
+    *n = static_cast<std::size_t>(v);
+    return true;
+  }
+
+  void skip_property(const Element& e, std::size_t i, const Property& p) {
+    double v;
+    std::size_t n = 1;
+    if (p.is_list && !list_length(p, &n)) truncated(e, i);
+    for (std::size_t k = 0; k < n; ++k)
+      if (!value(p.type, &v)) truncated(e, i);
+  }
+
+  void skip_element(const Element& e) {
+    check_plausible(e);
+    for (std::size_t i = 0; i < e.count; ++i)
+      for (const Property& p : e.props) skip_property(e, i, p);
+  }
+
+  void read_vertices(const Element& e, PointCloud* c) {
+    bool has[12] = {};
+    for (const Property& p : e.props) has[static_cast<int>(p.slot)] = true;
+    if (!has[int(Slot::x)] || !has[int(Slot::y)] || !has[int(Slot::z)])
+      fail("the vertex element has no x, y and z properties");
+    check_plausible(e);
+    c->points.resize(e.count);
+    const bool normals = has[int(Slot::nx)] && has[int(Slot::ny)] && has[int(Slot::nz)];
+    const bool colors = has[int(Slot::red)] && has[int(Slot::green)] && has[int(Slot::blue)];
+    if (normals) c->normals.resize(e.count);
+    if (colors) c->colors.resize(e.count);
+    if (has[int(Slot::confidence)]) c->confidence.resize(e.count);
+    if (has[int(Slot::label)]) c->labels.resize(e.count);
+    if constexpr (std::is_same_v<Input, BinaryInput>) {
+      if (read_fixed_size_vertices(e, normals, colors, c)) return;
+    }
+    for (std::size_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.props) {
+        if (p.slot == Slot::skip) {
+          skip_property(e, i, p);
+          continue;
+        }
+        double v;
+        if (!value(p.type, &v)) truncated(e, i);
+        store(p.slot, p.type, v, i, normals, colors, c);
+      }
+    }
+  }
+
+  // Binary vertices without list properties are fixed-size records: one bounds check for the
+  // whole element, then direct reads at known offsets (the fast path, > 5 M vertices/s).
+  bool read_fixed_size_vertices(const Element& e, bool normals, bool colors, PointCloud* c) {
+    std::size_t stride = 0;
+    std::vector<std::pair<std::size_t, const Property*>> used;
+    for (const Property& p : e.props) {
+      if (p.is_list) return false;
+      if (p.slot != Slot::skip) used.emplace_back(stride, &p);
+      stride += type_size(p.type);
+    }
+    if (in_.remaining() < e.count * stride) truncated(e, in_.remaining() / stride);
+    const char* base = in_.position();
+    for (std::size_t i = 0; i < e.count; ++i, base += stride) {
+      for (const auto& [offset, p] : used) {
+        const double v = in_.value_at(base + offset, p->type);
+        store(p->slot, p->type, v, i, normals, colors, c);
+      }
+    }
+    in_.advance(e.count * stride);
+    return true;
+  }
+
+  static void store(Slot slot, Type type, double v, std::size_t i, bool normals, bool colors,
+                    PointCloud* c) {
+    switch (slot) {
+      case Slot::x: c->points[i].x() = v; break;
+      case Slot::y: c->points[i].y() = v; break;
+      case Slot::z: c->points[i].z() = v; break;
+      case Slot::nx: if (normals) c->normals[i].x() = v; break;
+      case Slot::ny: if (normals) c->normals[i].y() = v; break;
+      case Slot::nz: if (normals) c->normals[i].z() = v; break;
+      case Slot::red: if (colors) c->colors[i][0] = color_byte(type, v); break;
+      case Slot::green: if (colors) c->colors[i][1] = color_byte(type, v); break;
+      case Slot::blue: if (colors) c->colors[i][2] = color_byte(type, v); break;
+      case Slot::confidence: c->confidence[i] = static_cast<float>(v); break;
+      case Slot::label: c->labels[i] = static_cast<std::int32_t>(v); break;
+      case Slot::skip: break;
+    }
+  }
+
+  // Colors stored as floats are in [0, 1]; as integers in [0, 255].
+  static std::uint8_t color_byte(Type t, double v) {
+    if (!is_integer(t)) v *= 255.0;
+    return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+  }
+
+  // The vertex index of a list entry, checked against the vertex count.
+  std::int32_t vertex_index(double v, std::size_t vertex_count, const Element& e, std::size_t i) {
+    if (!(v >= 0) || v != std::floor(v) || v >= static_cast<double>(vertex_count))
+      fail(e.name + " item " + std::to_string(i) + " refers to vertex " + std::to_string(v) +
+           " but there are " + std::to_string(vertex_count) + " vertices");
+    return static_cast<std::int32_t>(v);
+  }
+
+  static bool is_index_list(const Property& p) {
+    return p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index");
+  }
+
+  void read_faces(const Element& e, std::size_t vertex_count, PointCloud* c) {
+    check_plausible(e);
+    c->faces.reserve(c->faces.size() + e.count);
+    std::vector<std::int32_t> polygon;
+    for (std::size_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.props) {
+        if (!is_index_list(p)) {
+          skip_property(e, i, p);
+          continue;
+        }
+        std::size_t n;
+        if (!list_length(p, &n)) truncated(e, i);
+        polygon.resize(n);
+        for (std::size_t k = 0; k < n; ++k) {
+          double v;
+          if (!value(p.type, &v)) truncated(e, i);
+          polygon[k] = vertex_index(v, vertex_count, e, i);
+        }
+        for (std::size_t k = 2; k < n; ++k)  // fan
+          c->faces.emplace_back(polygon[0], polygon[k - 1], polygon[k]);
+      }
+    }
+  }
+
+  // Stanford range grid: one list per cell, empty for no return, else the vertex index.
+  void read_grid(const Element& e, std::size_t vertex_count, PointCloud* c) {
+    const bool shaped = h_.grid_rows > 0 && h_.grid_cols > 0 &&
+                        static_cast<std::size_t>(h_.grid_rows) * h_.grid_cols == e.count;
+    if (!shaped) {  // without num_rows x num_cols matching the count the grid is meaningless
+      skip_element(e);
+      return;
+    }
+    check_plausible(e);
+    c->grid.assign(e.count, -1);
+    for (std::size_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.props) {
+        if (!is_index_list(p)) {
+          skip_property(e, i, p);
+          continue;
+        }
+        std::size_t n;
+        if (!list_length(p, &n)) truncated(e, i);
+        for (std::size_t k = 0; k < n; ++k) {
+          double v;
+          if (!value(p.type, &v)) truncated(e, i);
+          if (k == 0) c->grid[i] = vertex_index(v, vertex_count, e, i);
+        }
+      }
+    }
+    c->grid_rows = h_.grid_rows;
+    c->grid_cols = h_.grid_cols;
+  }
+
+  const std::string& path_;
+  const Header& h_;
+  Input in_;
+};
+
+// Removes NaN/inf vertices, keeping faces and grid consistent. Returns how many went.
+std::size_t drop_nonfinite(PointCloud* c) {
+  const std::size_t n = c->points.size();
+  std::vector<std::int32_t> new_index(n, -1);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (c->points[i].allFinite()) new_index[i] = static_cast<std::int32_t>(kept++);
+  if (kept == n) return 0;
+  auto compact = [&](auto& v) {
+    if (v.size() != n) return;
+    for (std::size_t i = 0; i < n; ++i)
+      if (new_index[i] >= 0) v[new_index[i]] = v[i];
+    v.resize(kept);
+  };
+  compact(c->points);
+  compact(c->normals);
+  compact(c->colors);
+  compact(c->confidence);
+  compact(c->labels);
+  std::vector<Eigen::Vector3i> faces;
+  for (const auto& f : c->faces) {
+    const Eigen::Vector3i g(new_index[f[0]], new_index[f[1]], new_index[f[2]]);
+    if (g.minCoeff() >= 0) faces.push_back(g);
+  }
+  c->faces = std::move(faces);
+  for (auto& cell : c->grid)
+    if (cell >= 0) cell = new_index[cell];
+  return n - kept;
+}
+
+std::string read_whole_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw InputError(located(path, 0, "no such file"));
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(located(path, 0, "not a regular file"));
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw InputError(located(path, 0, std::string("cannot open: ") + std::strerror(errno)));
+  std::string buf;
+  char chunk[1 << 16];
+  std::size_t n;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec) buf.reserve(size);
+  while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) buf.append(chunk, n);
+  const bool error = std::ferror(f);
+  std::fclose(f);
+  if (error) throw InputError(located(path, 0, "read error"));
+  return buf;
+}
+
+// ----------------------------------------------------------------------------- data output
+
+class Writer {
+ public:
+  explicit Writer(PlyEncoding enc) : enc_(enc) {}
+  template <typename T>
+  void put(T v) {
+    if (enc_ == PlyEncoding::ascii) {
+      char text[32];
+      const auto r = std::to_chars(text, text + sizeof text, v);
+      out_.append(text, r.ptr);
+      out_ += ' ';
+      return;
+    }
+    char bytes[sizeof(T)];
+    std::memcpy(bytes, &v, sizeof(T));
+    if (enc_ == PlyEncoding::binary_big_endian) std::reverse(bytes, bytes + sizeof(T));
+    out_.append(bytes, sizeof(T));
+  }
+  void put_byte(std::uint8_t v) {
+    if (enc_ == PlyEncoding::ascii) put(static_cast<int>(v));
+    else out_ += static_cast<char>(v);
+  }
+  void end_item() {
+    if (enc_ == PlyEncoding::ascii) out_.back() = '\n';
+  }
+  std::string& text() { return out_; }
+
+ private:
+  PlyEncoding enc_;
+  std::string out_;
+};
+
+}  // namespace
+
+PointCloud read_ply(const std::string& path, PlyReadStats* stats) {
+  const std::string buf = read_whole_file(path);
+  const Header h = parse_header(path, buf);
+  PointCloud cloud;
+  if (h.format == Format::ascii)
+    cloud = BodyReader<AsciiInput>(path, h, AsciiInput(buf, h.data_offset)).read();
+  else
+    cloud = BodyReader<BinaryInput>(path, h,
+                                    BinaryInput(buf, h.data_offset, h.format == Format::binary_be))
+                .read();
+  PlyReadStats s;
+  s.vertices_in_file = cloud.points.size();
+  s.dropped_nonfinite = drop_nonfinite(&cloud);
+  if (stats) *stats = s;
+  return cloud;
+}
+
+void write_ply(const std::string& path, const PointCloud& c, PlyEncoding encoding) {
+  const std::size_t n = c.points.size();
+  const bool normals = c.normals.size() == n && n > 0;
+  const bool colors = c.colors.size() == n && n > 0;
+  const bool confidence = c.confidence.size() == n && n > 0;
+  const bool labels = c.labels.size() == n && n > 0;
+  const bool grid = c.has_grid() && c.grid.size() == static_cast<std::size_t>(c.grid_rows) * c.grid_cols;
+
+  std::string header = "ply\nformat ";
+  header += encoding == PlyEncoding::ascii                  ? "ascii"
+            : encoding == PlyEncoding::binary_big_endian ? "binary_big_endian"
+                                                         : "binary_little_endian";
+  header += " 1.0\ncomment written by jointscan\n";
+  if (grid)
+    header += "obj_info num_cols " + std::to_string(c.grid_cols) + "\nobj_info num_rows " +
+              std::to_string(c.grid_rows) + "\n";
+  header += "element vertex " + std::to_string(n) + "\n";
+  header += "property double x\nproperty double y\nproperty double z\n";
+  if (normals) header += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (colors) header += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (confidence) header += "property float confidence\n";
+  if (labels) header += "property int label\n";
+  if (!c.faces.empty())
+    header += "element face " + std::to_string(c.faces.size()) +
+              "\nproperty list uchar int vertex_indices\n";
+  if (grid)
+    header += "element range_grid " + std::to_string(c.grid.size()) +
+              "\nproperty list uchar int vertex_indices\n";
+  header += "end_header\n";
+
+  Writer w(encoding);
+  w.text() = header;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) w.put(c.points[i][k]);
+    if (normals)
+      for (int k = 0; k < 3; ++k) w.put(static_cast<float>(c.normals[i][k]));
+    if (colors)
+      for (int k = 0; k < 3; ++k) w.put_byte(c.colors[i][k]);
+    if (confidence) w.put(c.confidence[i]);
+    if (labels) w.put(c.labels[i]);
+    w.end_item();
+  }
+  for (const auto& f : c.faces) {
+    w.put_byte(3);
+    for (int k = 0; k < 3; ++k) w.put(static_cast<std::int32_t>(f[k]));
+    w.end_item();
+  }
+  if (grid)
+    for (const std::int32_t cell : c.grid) {
+      w.put_byte(cell >= 0 ? 1 : 0);
+      if (cell >= 0) w.put(cell);
+      w.end_item();
+    }
+  write_file_atomically(path, [&](std::ostream& out) { out << w.text(); }, true);
+}
+
+}  // namespace jointscan

@@ -1,0 +1,16 @@
+# A folder of scans -> joint, part meshes, axis overlay, labels, poses (`jointscan process`).
+add_library(jointscan_pipeline
+  src/greedy_mesh.cpp
+  src/joint_estimate.cpp
+  src/mesh.cpp
+  src/output_folder.cpp
+  src/process.cpp
+  src/progress.cpp
+  src/report.cpp
+  src/scan_folder.cpp
+)
+target_include_directories(jointscan_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(jointscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(jointscan_pipeline
+  PUBLIC jointscan_segmentation jointscan_registration jointscan_estimation jointscan_io Eigen3::Eigen
+  PRIVATE OpenMeshCore nlohmann_json::nlohmann_json ${PCL_LIBRARIES})

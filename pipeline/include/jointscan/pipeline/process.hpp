@@ -1,0 +1,47 @@
+#pragma once
+// `jointscan process`: a folder of range scans of a two-part articulated object -> the
+// joint, a mesh of each part, an axis overlay, per-scan labels and part poses (SPEC.md).
+//
+// Stages (method.md, real-object pipeline):
+//   1. read     every *.ply of the folder; unreadable scans are skipped with a warning.
+//   2. geometry point spacing, normals and sensor noise of each scan: every length scale.
+//   3. align    each scan onto the reference with the robust ICP (from the identity and from
+//               a global FPFH/RANSAC pre-alignment; the larger fraction of points landing on
+//               the reference wins), so that each scan's dominant part aligns; the base is the
+//               region of the reference most scans agree on, and every scan is re-registered
+//               to that region alone.
+//   4. segment  differencing with free-space visibility over all scan pairs (segmentation/).
+//   5. track    the moving part across scans (robust ICP on its points against the model
+//               merged so far, started from the neighbouring scan's joint motion); then
+//               labels and part poses alternate; finally each scan's part points are
+//               registered to the other scans' merged part model (leave-one-out).
+//   6. estimate the joint from the relative poses (estimation/).
+//   7. write    every output into a temporary sibling of OUT_DIR, renamed at the end.
+#include <string>
+
+#include "jointscan/pipeline/report.hpp"
+
+namespace jointscan::pipeline {
+
+struct ProcessOptions {
+  std::string scan_dir;
+  std::string out_dir;
+  std::string reference;  // file name of the reference scan, "" = the first one
+  int threads = 2;
+  bool quiet = false;     // no progress lines (warnings are still printed)
+  std::string version;    // jointscan_version of report.json
+};
+
+struct ProcessOutcome {
+  Report report;
+  // Empty when a joint was found. Otherwise the one-line reason why there is no joint
+  // (no second part, no joint motion): the outputs are still written, with type "rigid".
+  std::string no_joint_reason;
+};
+
+// Runs every stage and writes OUT_DIR. Throws InputError for unreadable input (fewer than two
+// readable scans, an output folder that cannot be written) and NoResultError when the scans do
+// not overlap (naming them); OUT_DIR is then left as it was.
+ProcessOutcome process_scan_folder(const ProcessOptions& options);
+
+}  // namespace jointscan::pipeline

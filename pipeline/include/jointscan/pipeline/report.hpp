@@ -1,0 +1,56 @@
+#pragma once
+// The results of `jointscan process` and their files: report.json (schema of SPEC.md) and
+// poses.csv (the moving part seen from the base, readable by `jointscan estimate`).
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace jointscan::pipeline {
+
+// The estimated joint in the reference scan's frame and in each part model's frame. The
+// part model frames are the reference scan's frame (each part's pose in the reference scan
+// is the identity), so axis_base equals axis; they are kept apart as the schema does.
+struct JointReport {
+  std::string type = "rigid";   // "revolute", another supported type, or "rigid"
+  bool has_axis = false;        // false for "rigid": every axis key is null
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // nearest the moving part's centroid
+  Eigen::Vector3d axis_moving = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_moving = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis_base = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_base = Eigen::Vector3d::Zero();
+  double angle_range_deg = 0.0;
+  double uncertainty_axis_deg = 0.0;  // 1-sigma
+  double uncertainty_point = 0.0;     // 1-sigma, units of the input
+};
+
+struct ScanReport {
+  std::string file;
+  double joint_angle_deg = 0.0;  // relative to the reference scan
+  Eigen::Isometry3d pose_base = Eigen::Isometry3d::Identity();    // base model -> this scan
+  Eigen::Isometry3d pose_moving = Eigen::Isometry3d::Identity();  // moving model -> this scan
+  std::size_t points = 0, points_base = 0, points_moving = 0;
+  double rms_base = 0.0, rms_moving = 0.0;
+};
+
+struct Report {
+  std::string version;
+  std::string folder;
+  std::string reference;           // file name of the reference scan
+  std::vector<std::string> scans;  // file names of the scans used, in processing order
+  JointReport joint;
+  std::vector<ScanReport> scan_reports;
+  std::size_t base_model_points = 0, moving_model_points = 0;
+  std::vector<std::string> warnings;
+};
+
+// report.json as text (every key of the schema; rigid joints have null axis keys).
+std::string report_json(const Report& report);
+
+// poses.csv: header file,tx,ty,tz,qx,qy,qz,qw, one row per scan, the pose of the moving
+// part seen from the base part, T_base_from_moving = pose_base^-1 * pose_moving.
+std::string poses_csv(const Report& report);
+
+}  // namespace jointscan::pipeline

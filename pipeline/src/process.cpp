@@ -1,0 +1,558 @@
+#include "jointscan/pipeline/process.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <numeric>
+#include <sstream>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/pipeline/joint_estimate.hpp"
+#include "jointscan/pipeline/mesh.hpp"
+#include "jointscan/pipeline/output_folder.hpp"
+#include "jointscan/pipeline/progress.hpp"
+#include "jointscan/pipeline/scan_folder.hpp"
+#include "jointscan/registration/global_alignment.hpp"
+#include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/registration/prepared_target.hpp"
+#include "jointscan/registration/robust_icp.hpp"
+#include "jointscan/segmentation/motion_segmentation.hpp"
+#include "jointscan/segmentation/parallel_for.hpp"
+
+namespace jointscan::pipeline {
+
+namespace {
+
+using registration::PreparedTarget;
+using registration::RegistrationResult;
+using segmentation::kBase;
+using segmentation::kMoving;
+using segmentation::kUnassigned;
+using segmentation::ScanLabels;
+
+constexpr std::size_t kMinScanPoints = 100;
+// A scan whose best base alignment puts fewer of its points on the reference than this does
+// not overlap it (a correct alignment of the base alone typically scores 0.3 to 0.9).
+constexpr double kMinOverlapFraction = 0.1;
+// The majority base region must cover this much of the reference to re-register onto it.
+constexpr double kMinBaseRegionFraction = 0.2;
+// Fewer moving points than this fraction of all points: no second part.
+constexpr double kMinMovingFraction = 0.01;
+// Joint motion below this rotation range (or within 5 rotation-noise sigmas) is no motion.
+constexpr double kMinJointRangeDeg = 1.0;
+// Below this range the axis is weakly determined (the paper's hard case is ~30 deg).
+constexpr double kSmallJointRangeDeg = 15.0;
+constexpr int kMaxRelabelRounds = 2;
+// Registration works on an even subsample of each cloud: its result is a transform, and a few
+// thousand points determine it as well as all of them (the labels come from segmentation).
+constexpr std::size_t kRegistrationPoints = 4000;
+constexpr double kLabelsSettled = 0.002;  // fraction of points changing label
+
+const Rgb kBaseColor{70, 130, 180}, kMovingColor{230, 120, 40}, kUnassignedColor{160, 160, 160},
+    kAxisColor{220, 30, 30};
+
+struct Scan {
+  std::string file;
+  PointCloud cloud;  // own frame, with unit normals facing the sensor origin
+  double spacing = 0, noise = 0;
+};
+
+// Scan i's points of one part (with normals), in its own frame.
+PointCloud part_points(const PointCloud& cloud, const std::vector<std::int32_t>& labels,
+                       std::int32_t part) {
+  PointCloud out;
+  for (std::size_t k = 0; k < cloud.size(); ++k) {
+    if (labels[k] != part) continue;
+    out.points.push_back(cloud.points[k]);
+    out.normals.push_back(cloud.normals[k]);
+  }
+  return out;
+}
+
+// Every k-th point (with its normal), k chosen so that at most `max_points` remain.
+PointCloud subsample(const PointCloud& cloud, std::size_t max_points) {
+  const std::size_t stride = (cloud.size() + max_points - 1) / std::max<std::size_t>(1, max_points);
+  if (stride <= 1) return cloud;
+  PointCloud out;
+  for (std::size_t k = 0; k < cloud.size(); k += stride) {
+    out.points.push_back(cloud.points[k]);
+    out.normals.push_back(cloud.normals[k]);
+  }
+  return out;
+}
+
+void append_points(PointCloud& model, const PointCloud& part, const Eigen::Isometry3d& T) {
+  for (std::size_t k = 0; k < part.size(); ++k) {
+    model.points.push_back(T * part.points[k]);
+    model.normals.push_back(T.linear() * part.normals[k]);
+  }
+}
+
+// Scans in order of distance from the reference (r+1, r-1, r+2, ...), reference excluded,
+// and the neighbour of each towards the reference.
+std::vector<int> outward_order(int n, int r) {
+  std::vector<int> order;
+  for (int d = 1; d < n; ++d) {
+    if (r + d < n) order.push_back(r + d);
+    if (r - d >= 0) order.push_back(r - d);
+  }
+  return order;
+}
+int towards_reference(int i, int r) { return i > r ? i - 1 : i + 1; }
+
+registration::TargetOptions target_options(int threads) {
+  registration::TargetOptions o;
+  o.use_file_normals = true;
+  o.threads = threads;
+  return o;
+}
+
+// Fraction of `source` points that T_target_from_source puts within `distance` of a target
+// point: the score of an alignment, independent of the ICP's own (annealed) inlier scale.
+double matched_fraction(const PointCloud& source, const PreparedTarget& target,
+                        const Eigen::Isometry3d& T_target_from_source, double distance) {
+  std::vector<Eigen::Vector3d> queries(source.size());
+  for (std::size_t k = 0; k < source.size(); ++k) queries[k] = T_target_from_source * source.points[k];
+  std::vector<int> index;
+  std::vector<double> d2;
+  target.nearest(queries, &index, &d2, 1);
+  std::size_t matched = 0;
+  for (std::size_t k = 0; k < source.size(); ++k) matched += index[k] >= 0 && d2[k] <= distance * distance;
+  return source.size() ? static_cast<double>(matched) / source.size() : 0.0;
+}
+
+struct Fit {
+  Eigen::Isometry3d T_target_from_source = Eigen::Isometry3d::Identity();
+  double score = -1;  // matched_fraction
+  double rmse = 0;    // the ICP's inlier RMSE
+};
+
+// The robust ICP from each start; the result with the best score.
+Fit best_registration(const PointCloud& source, const PreparedTarget& target,
+                      const std::vector<Eigen::Isometry3d>& starts, double match_distance,
+                      Fit best = {}) {
+  registration::RegistrationOptions options;
+  options.threads = 1;
+  for (const auto& start : starts) {
+    const RegistrationResult r = registration::register_robust(source, target, start, options);
+    const double score = matched_fraction(source, target, r.T_target_from_source, match_distance);
+    if (score > best.score) best = {r.T_target_from_source, score, r.inlier_rmse};
+  }
+  return best;
+}
+
+// The global pre-alignment of `coarse_source` onto `coarse_target`, refined by the robust ICP
+// of `source` on `target`; replaces `fit` when it scores better.
+Fit better_with_global(const PointCloud& source, const PointCloud& coarse_source,
+                       const PreparedTarget& target, const PointCloud& coarse_target,
+                       double match_distance, Fit fit) {
+  registration::GlobalAlignmentOptions global;
+  global.threads = 1;
+  const auto coarse = registration::align_globally(coarse_source, coarse_target, global);
+  if (!coarse.found) return fit;
+  return best_registration(source, target, {coarse.T_target_from_source}, match_distance, fit);
+}
+
+// Per point of `a`: does `b`, mapped by T_a_from_b, have a point within `distance` of it?
+std::vector<std::uint8_t> matched_points(const PointCloud& a, const PointCloud& b,
+                                         const Eigen::Isometry3d& T_a_from_b, double distance) {
+  const PreparedTarget target(b, target_options(1));
+  std::vector<Eigen::Vector3d> queries(a.size());
+  const Eigen::Isometry3d T_b_from_a = T_a_from_b.inverse();
+  for (std::size_t k = 0; k < a.size(); ++k) queries[k] = T_b_from_a * a.points[k];
+  std::vector<int> index;
+  std::vector<double> d2;
+  target.nearest(queries, &index, &d2, 1);
+  std::vector<std::uint8_t> matched(a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) matched[k] = index[k] >= 0 && d2[k] <= distance * distance;
+  return matched;
+}
+
+std::size_t count_label(const std::vector<std::int32_t>& labels, std::int32_t part) {
+  return static_cast<std::size_t>(std::count(labels.begin(), labels.end(), part));
+}
+
+double changed_fraction(const ScanLabels& a, const ScanLabels& b) {
+  std::size_t changed = 0, total = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    for (std::size_t k = 0; k < a[i].size(); ++k) changed += a[i][k] != b[i][k];
+    total += a[i].size();
+  }
+  return total ? static_cast<double>(changed) / total : 0.0;
+}
+
+std::string fmt(double v, int precision = 2) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+// Stage 5, the refinement: scan i's points of one part registered to the other scans'
+// points of that part merged into one model (leave-one-out, so that a scan's own points do not
+// hold it where it is). The gauge is fixed afterwards so that the reference's pose is the
+// identity: the part model frame is the reference scan's frame.
+void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,
+                       int r, int threads, double match_distance,
+                       std::vector<Eigen::Isometry3d>* T_ref_from_scan,
+                       std::vector<double>* rms) {
+  const int n = static_cast<int>(scans.size());
+  std::vector<PointCloud> parts(n);
+  for (int i = 0; i < n; ++i)
+    parts[i] = subsample(part_points(scans[i].cloud, labels[i], part), kRegistrationPoints);
+  std::vector<Eigen::Isometry3d> refined = *T_ref_from_scan;
+  segmentation::parallel_for(n, threads, [&](int i) {
+    if (parts[i].size() < kMinScanPoints) return;
+    PointCloud model;
+    for (int j = 0; j < n; ++j)
+      if (j != i) append_points(model, parts[j], (*T_ref_from_scan)[j]);
+    if (model.size() < kMinScanPoints) return;
+    const PreparedTarget target(model, target_options(1));
+    const Fit fit = best_registration(parts[i], target, {(*T_ref_from_scan)[i]}, match_distance);
+    refined[i] = fit.T_target_from_source;
+    (*rms)[i] = fit.rmse;
+  });
+  const Eigen::Isometry3d gauge = refined[r].inverse();
+  for (int i = 0; i < n; ++i) (*T_ref_from_scan)[i] = gauge * refined[i];
+}
+
+}  // namespace
+
+ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
+  const Progress progress(opt.quiet);
+  const int threads = std::max(1, opt.threads);
+  StagedFolder staged(opt.out_dir);  // fails early for an output folder that cannot be written
+
+  // 1. read
+  ScanFolder folder = read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress);
+  Report report;
+  report.version = opt.version;
+  report.folder = opt.scan_dir;
+  report.warnings = folder.warnings;
+  std::vector<Scan> scans(folder.files.size());
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    scans[i].file = folder.files[i];
+    scans[i].cloud = std::move(folder.clouds[i]);
+  }
+  int r = folder.reference;
+
+  // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
+  progress.report("geometry", "normals and point spacing of " + std::to_string(scans.size()) + " scans");
+  segmentation::parallel_for(static_cast<int>(scans.size()), threads, [&](int i) {
+    Scan& s = scans[i];
+    s.spacing = registration::estimate_point_spacing(s.cloud.points);
+    const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
+                                                                Eigen::Vector3d::Zero(), 1);
+    s.cloud.normals = geometry.normals;
+    s.noise = geometry.noise_sigma;
+  });
+  std::vector<double> spacings, noises;
+  for (const auto& s : scans) {
+    spacings.push_back(s.spacing);
+    noises.push_back(s.noise);
+  }
+  std::nth_element(spacings.begin(), spacings.begin() + spacings.size() / 2, spacings.end());
+  std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
+  const double spacing = spacings[spacings.size() / 2];
+  const double noise = noises[noises.size() / 2];
+
+  // 3. align every scan's base onto the reference. Each scan's dominant part is aligned
+  // first; the base is then the region of the reference that most scans' alignments agree on
+  // (a point-wise majority), and every scan is re-registered to that region alone, from the
+  // global pre-alignment of its remaining points where its own dominant part was the other one.
+  int n = static_cast<int>(scans.size());
+  std::vector<Eigen::Isometry3d> T_ref_from_base(n, Eigen::Isometry3d::Identity());
+  std::vector<double> overlap(n, 1.0);
+  const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
+  {
+    const PreparedTarget reference(scans[r].cloud, target_options(1));
+    const PointCloud reference_sample = subsample(scans[r].cloud, 4 * kRegistrationPoints);
+    const std::vector<int> others = outward_order(n, r);
+    std::vector<std::vector<std::uint8_t>> explained(n);  // reference points matched by scan i
+    segmentation::parallel_for(static_cast<int>(others.size()), threads, [&](int o) {
+      const int i = others[o];
+      progress.scan("align", i, n, scans[i].file);
+      const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
+      // From the identity and from the global pre-alignment (the object may have been moved).
+      Fit fit = best_registration(source, reference, {Eigen::Isometry3d::Identity()}, match_distance);
+      fit = better_with_global(source, subsample(scans[i].cloud, 4 * kRegistrationPoints),
+                               reference, reference_sample, match_distance, fit);
+      T_ref_from_base[i] = fit.T_target_from_source;
+      overlap[i] = fit.score;
+      explained[i] = matched_points(scans[r].cloud, scans[i].cloud, T_ref_from_base[i],
+                                    match_distance);
+    });
+    std::vector<int> votes(scans[r].cloud.size(), 0);
+    for (int i : others)
+      for (std::size_t k = 0; k < votes.size(); ++k) votes[k] += explained[i][k];
+    PointCloud base_region;
+    for (std::size_t k = 0; k < votes.size(); ++k)
+      if (2 * votes[k] > static_cast<int>(others.size())) {
+        base_region.points.push_back(scans[r].cloud.points[k]);
+        base_region.normals.push_back(scans[r].cloud.normals[k]);
+      }
+    if (base_region.size() >= kMinBaseRegionFraction * scans[r].cloud.size()) {
+      const PreparedTarget base_target(base_region, target_options(1));
+      const PointCloud base_sample = subsample(base_region, 4 * kRegistrationPoints);
+      std::vector<std::uint8_t> in_base(votes.size());
+      for (std::size_t k = 0; k < votes.size(); ++k) in_base[k] = 2 * votes[k] > static_cast<int>(others.size());
+      segmentation::parallel_for(static_cast<int>(others.size()), threads, [&](int o) {
+        const int i = others[o];
+        std::size_t agree = 0, total = 0;
+        for (std::size_t k = 0; k < votes.size(); ++k) {
+          total += explained[i][k];
+          agree += explained[i][k] && in_base[k];
+        }
+        const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
+        Fit fit = best_registration(source, base_target, {T_ref_from_base[i]}, match_distance);
+        if (2 * agree < total) {
+          // Scan i aligned the other part: its points off that part hold the base.
+          const std::vector<std::uint8_t> on_other = matched_points(
+              scans[i].cloud, scans[r].cloud, T_ref_from_base[i].inverse(), match_distance);
+          PointCloud rest;
+          for (std::size_t k = 0; k < scans[i].cloud.size(); ++k)
+            if (!on_other[k]) {
+              rest.points.push_back(scans[i].cloud.points[k]);
+              rest.normals.push_back(scans[i].cloud.normals[k]);
+            }
+          if (rest.size() >= kMinScanPoints) {
+            fit.score = -1;  // the alignment of the other part does not count
+            fit = better_with_global(subsample(rest, kRegistrationPoints),
+                                     subsample(rest, 4 * kRegistrationPoints), base_target,
+                                     base_sample, match_distance, fit);
+          }
+        }
+        T_ref_from_base[i] = fit.T_target_from_source;
+        overlap[i] = std::max(0.0, fit.score);
+      });
+    }
+  }
+  std::vector<std::string> apart;
+  for (int i = 0; i < n; ++i)
+    if (overlap[i] < kMinOverlapFraction)
+      apart.push_back(scans[i].file + " (" + fmt(100 * overlap[i], 0) + "% of its points on " +
+                      scans[r].file + ")");
+  if (!apart.empty()) {
+    std::string list;
+    for (const auto& a : apart) list += (list.empty() ? "" : ", ") + a;
+    if (n - static_cast<int>(apart.size()) < 2)
+      throw NoResultError("the scans do not overlap the reference " + scans[r].file + ": " + list);
+    const std::string w = "skipped scans that do not overlap the reference " + scans[r].file + ": " + list;
+    progress.warn(w);
+    report.warnings.push_back(w);
+    std::vector<Scan> kept;
+    std::vector<Eigen::Isometry3d> kept_T;
+    const std::string ref_file = scans[r].file;
+    for (int i = 0; i < n; ++i) {
+      if (overlap[i] < kMinOverlapFraction) continue;
+      if (i == r) r = static_cast<int>(kept.size());
+      kept.push_back(std::move(scans[i]));
+      kept_T.push_back(T_ref_from_base[i]);
+    }
+    scans = std::move(kept);
+    T_ref_from_base = std::move(kept_T);
+    n = static_cast<int>(scans.size());
+  }
+
+  // 4. segment by differencing against every other scan.
+  progress.report("segment", "motion evidence over " + std::to_string(n * (n - 1)) + " scan pairs");
+  segmentation::SegmentationScale scale;
+  scale.point_spacing = spacing;
+  scale.surface_tolerance = std::max(4.0 * noise, 0.5 * spacing);
+  std::vector<segmentation::ScanGeometry> geometry(n);
+  for (int i = 0; i < n; ++i) geometry[i] = {scans[i].cloud.points, scans[i].cloud.normals};
+  const segmentation::MotionSegmenter segmenter(std::move(geometry), scale, threads);
+  ScanLabels labels = segmenter.label_from_base_alignment(T_ref_from_base);
+
+  std::size_t total_points = 0, moving_points = 0;
+  for (int i = 0; i < n; ++i) {
+    total_points += labels[i].size();
+    moving_points += count_label(labels[i], kMoving);
+  }
+  std::string no_joint;
+  if (moving_points < kMinMovingFraction * total_points || 
+      count_label(labels[r], kMoving) < kMinScanPoints)
+    no_joint = "no second part found: " + fmt(100.0 * moving_points / total_points, 1) +
+               "% of the points move relative to the base";
+
+  // 5. track the moving part across scans, then alternate labels and part poses.
+  std::vector<Eigen::Isometry3d> T_ref_from_moving = T_ref_from_base;
+  std::vector<double> rms_base(n, 0.0), rms_moving(n, 0.0);
+  if (no_joint.empty()) {
+    PointCloud model = subsample(part_points(scans[r].cloud, labels[r], kMoving), kRegistrationPoints);
+    T_ref_from_moving[r] = Eigen::Isometry3d::Identity();
+    for (int i : outward_order(n, r)) {
+      progress.scan("track", i, n, scans[i].file);
+      const PointCloud moving =
+          subsample(part_points(scans[i].cloud, labels[i], kMoving), kRegistrationPoints);
+      if (moving.size() < kMinScanPoints) continue;
+      // Starts: no joint motion, the neighbour's joint motion, and the neighbour's extrapolated
+      // by its own step (even angle steps). D = T_ref_from_moving * T_ref_from_base^-1.
+      const int nb = towards_reference(i, r);
+      const Eigen::Isometry3d D_nb = T_ref_from_moving[nb] * T_ref_from_base[nb].inverse();
+      std::vector<Eigen::Isometry3d> starts{T_ref_from_base[i], D_nb * T_ref_from_base[i]};
+      if (nb != r) {
+        const int nb2 = towards_reference(nb, r);
+        const Eigen::Isometry3d D_nb2 = T_ref_from_moving[nb2] * T_ref_from_base[nb2].inverse();
+        starts.push_back(D_nb * D_nb2.inverse() * D_nb * T_ref_from_base[i]);
+      }
+      const PreparedTarget target(model, target_options(1));
+      const Fit fit = best_registration(moving, target, starts, match_distance);
+      T_ref_from_moving[i] = fit.T_target_from_source;
+      append_points(model, moving, T_ref_from_moving[i]);
+    }
+    for (int round = 0; round < kMaxRelabelRounds; ++round) {
+      progress.report("refine", "labels and part poses, round " + std::to_string(round + 1));
+      refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
+      refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
+      ScanLabels relabelled =
+          segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving, labels);
+      const double changed = changed_fraction(labels, relabelled);
+      labels = std::move(relabelled);
+      if (changed < kLabelsSettled) break;
+    }
+    refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
+    refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
+  }
+
+  // 6. the joint from the relative poses, the reference first.
+  report.reference = scans[r].file;
+  std::vector<int> order{r};
+  for (int i = 0; i < n; ++i)
+    if (i != r) order.push_back(i);
+  for (int i : order) report.scans.push_back(scans[i].file);
+  Eigen::Vector3d moving_centroid = Eigen::Vector3d::Zero();  // reference frame
+  {
+    const PointCloud moving = part_points(scans[r].cloud, labels[r], kMoving);
+    for (const auto& p : moving.points) moving_centroid += p;
+    if (!moving.points.empty()) moving_centroid /= static_cast<double>(moving.size());
+  }
+  JointEstimate joint;
+  std::vector<double> angle_deg(n, 0.0);
+  if (no_joint.empty()) {
+    std::vector<RigidPose> poses;
+    for (int i : order) {
+      const Eigen::Isometry3d T_base_from_moving = T_ref_from_base[i] * T_ref_from_moving[i].inverse();
+      poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
+    }
+    progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
+    joint = estimate_joint(poses, moving_centroid);
+    const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
+    if (!joint.determined || joint.angle_range_deg < no_motion_deg)
+      no_joint = "no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
+                 " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)";
+    for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
+  }
+  JointReport& jr = report.joint;
+  if (no_joint.empty()) {
+    jr.type = joint.type;
+    jr.has_axis = true;
+    jr.axis_base = jr.axis = joint.axis_base;
+    jr.center_base = jr.point = joint.center_base;
+    jr.axis_moving = joint.axis_moving;
+    jr.center_moving = joint.center_moving;
+    jr.angle_range_deg = joint.angle_range_deg;
+    jr.uncertainty_axis_deg = joint.uncertainty_axis_deg;
+    jr.uncertainty_point = joint.uncertainty_center;
+    for (const auto& w : joint.warnings) report.warnings.push_back("estimate: " + w);
+    if (joint.angle_range_deg < kSmallJointRangeDeg) {
+      const std::string w = "joint range only " + fmt(joint.angle_range_deg, 1) +
+                            " deg: the axis is uncertain by " + fmt(joint.uncertainty_axis_deg) +
+                            " deg (1 sigma), its point by " + fmt(joint.uncertainty_center, 6);
+      progress.warn(w);
+      report.warnings.push_back(w);
+    }
+  } else {
+    progress.warn(no_joint);
+    report.warnings.push_back(no_joint);
+    for (auto& l : labels)
+      for (auto& v : l)
+        if (v == kMoving) v = kBase;
+    T_ref_from_moving = T_ref_from_base;
+    rms_moving.assign(n, 0.0);
+  }
+
+  // Per-scan records, in report order.
+  std::size_t base_model = 0, moving_model = 0;
+  for (int i : order) {
+    ScanReport s;
+    s.file = scans[i].file;
+    s.joint_angle_deg = angle_deg[i];
+    s.pose_base = T_ref_from_base[i].inverse();
+    s.pose_moving = T_ref_from_moving[i].inverse();
+    s.points = labels[i].size();
+    s.points_base = count_label(labels[i], kBase);
+    s.points_moving = count_label(labels[i], kMoving);
+    s.rms_base = rms_base[i];
+    s.rms_moving = rms_moving[i];
+    base_model += s.points_base;
+    moving_model += s.points_moving;
+    report.scan_reports.push_back(s);
+  }
+  report.base_model_points = base_model;
+  report.moving_model_points = moving_model;
+
+  // 7. meshes and files.
+  progress.report("mesh", "part meshes and axis overlay");
+  ProcessOutputs out;
+  const double max_edge = 5.0 * spacing;
+  Eigen::AlignedBox3d box;
+  for (int i : order) {
+    const Scan& s = scans[i];
+    for (std::int32_t part : {kBase, kMoving}) {
+      const auto& T = part == kBase ? T_ref_from_base[i] : T_ref_from_moving[i];
+      std::vector<std::uint8_t> keep(s.cloud.size());
+      for (std::size_t k = 0; k < keep.size(); ++k) keep[k] = labels[i][k] == part;
+      PointCloud mesh;
+      if (s.cloud.has_grid()) {
+        mesh = organized_mesh(s.cloud, keep, max_edge);
+      } else {
+        PointCloud pts = part_points(s.cloud, labels[i], part);
+        if (pts.size() >= 3) mesh = greedy_projection_mesh(pts, 4.0 * spacing);
+        mesh.normals.clear();
+      }
+      mesh = transformed(mesh, T);
+      paint(mesh, part == kBase ? kBaseColor : kMovingColor);
+      for (const auto& p : mesh.points) box.extend(p);
+      append_mesh(part == kBase ? out.base_mesh : out.moving_mesh, mesh);
+    }
+  }
+  if (jr.has_axis) {
+    // The arrow spans the object along the axis, 10% of the bounding-box diagonal beyond it.
+    const double diagonal = box.isEmpty() ? 1.0 : box.diagonal().norm();
+    double t_min = 0, t_max = 0;
+    bool first = true;
+    for (const PointCloud* m : {&out.base_mesh, &out.moving_mesh})
+      for (const auto& p : m->points) {
+        const double t = (p - jr.point).dot(jr.axis);
+        t_min = first ? t : std::min(t_min, t);
+        t_max = first ? t : std::max(t_max, t);
+        first = false;
+      }
+    out.axis_mesh = axis_arrow_mesh(jr.point + (t_min - 0.1 * diagonal) * jr.axis,
+                                    jr.point + (t_max + 0.1 * diagonal) * jr.axis,
+                                    0.004 * diagonal, kAxisColor);
+  }
+  // labels/<scan>.ply: every scan, in the order of the folder.
+  for (int i = 0; i < n; ++i) {
+    PointCloud labelled;
+    labelled.points = scans[i].cloud.points;
+    labelled.labels = labels[i];
+    labelled.colors.resize(labelled.size());
+    for (std::size_t k = 0; k < labelled.size(); ++k)
+      labelled.colors[k] = labels[i][k] == kBase     ? kBaseColor
+                           : labels[i][k] == kMoving ? kMovingColor
+                                                     : kUnassignedColor;
+    out.labelled_scans.emplace_back(scans[i].file, std::move(labelled));
+  }
+  out.report = report;
+  progress.report("write", opt.out_dir);
+  write_process_outputs(staged, out);
+  staged.commit();
+  progress.report("done", jr.has_axis ? jr.type + " joint, range " + fmt(jr.angle_range_deg, 1) + " deg"
+                                       : "no joint");
+  return {report, no_joint};
+}
+
+}  // namespace jointscan::pipeline

@@ -1,0 +1,124 @@
+#include "jointscan/registration/local_geometry.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "kd_tree.hpp"
+#include "parallel.hpp"
+
+namespace jointscan::registration {
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  auto mid = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Every (n / max_samples)-th point: a deterministic, spatially unbiased subsample.
+std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& points,
+                                       int max_samples) {
+  const std::size_t step = std::max<std::size_t>(1, points.size() / std::max(1, max_samples));
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < points.size(); i += step) out.push_back(points[i]);
+  return out;
+}
+
+}  // namespace
+
+double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, int max_samples) {
+  if (points.size() < 2) return 0.0;
+  const KdTree tree(points);
+  const std::vector<Eigen::Vector3d> queries = every_nth(points, max_samples);
+  const int k = std::min<int>(4, static_cast<int>(points.size()));
+  std::vector<int> index;
+  std::vector<float> d2;
+  tree.knn(queries, k, &index, &d2, 1);
+  // The nearest neighbour at a positive distance (the query itself and duplicates are 0).
+  std::vector<double> nearest;
+  for (std::size_t i = 0; i < queries.size(); ++i)
+    for (int j = 0; j < k; ++j)
+      if (d2[i * k + j] > 0) {
+        nearest.push_back(std::sqrt(static_cast<double>(d2[i * k + j])));
+        break;
+      }
+  return median(nearest);
+}
+
+namespace {
+
+// Least-squares planes through the k nearest points of `points` around each query: the
+// smallest eigenvector of the neighbourhood covariance is the normal (facing `viewpoint`) and
+// the square root of the smallest eigenvalue the RMS distance of the neighbours from it.
+void fit_planes(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
+                const std::vector<Eigen::Vector3d>& queries, int k,
+                const Eigen::Vector3d& viewpoint, int threads,
+                std::vector<Eigen::Vector3d>* normals, std::vector<double>* plane_rms,
+                std::vector<char>* boundary) {
+  std::vector<int> index;
+  std::vector<float> d2;
+  tree.knn(queries, k, &index, &d2, threads);
+  const int n = static_cast<int>(queries.size());
+  normals->resize(n);
+  plane_rms->resize(n);
+  boundary->resize(n);
+  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  for (int i = begin; i < end; ++i) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < k; ++j) mean += points[index[i * k + j]];
+    mean /= k;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < k; ++j) {
+      const Eigen::Vector3d d = points[index[i * k + j]] - mean;
+      cov += d * d.transpose();
+    }
+    cov /= k;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    eig.computeDirect(cov);
+    Eigen::Vector3d normal = eig.eigenvectors().col(0);
+    if (normal.dot(viewpoint - queries[i]) < 0) normal = -normal;
+    (*normals)[i] = normal;
+    (*plane_rms)[i] = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
+    const Eigen::Vector3d offset = mean - queries[i];
+    const double radius = std::sqrt(static_cast<double>(d2[i * k + k - 1]));
+    (*boundary)[i] = (offset - offset.dot(normal) * normal).norm() > 0.3 * radius;
+  }
+  });
+}
+
+// A plane fitted to k points absorbs 3 degrees of freedom of their scatter.
+double noise_from_plane_rms(const std::vector<double>& plane_rms, int k) {
+  return median(plane_rms) * std::sqrt(static_cast<double>(k) / std::max(1, k - 3));
+}
+
+}  // namespace
+
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads) {
+  if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
+  k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
+  const KdTree tree(points);
+  LocalGeometry g;
+  fit_planes(points, tree, points, k, viewpoint, threads, &g.normals, &g.plane_rms, &g.boundary);
+  g.noise_sigma = noise_from_plane_rms(g.plane_rms, k);
+  return g;
+}
+
+double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, int k, int max_samples,
+                            int threads) {
+  if (points.size() < 3) throw std::invalid_argument("noise estimation needs at least 3 points");
+  k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
+  const KdTree tree(points);
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<double> plane_rms;
+  std::vector<char> boundary;
+  fit_planes(points, tree, every_nth(points, max_samples), k, Eigen::Vector3d::Zero(), threads,
+             &normals, &plane_rms, &boundary);
+  return noise_from_plane_rms(plane_rms, k);
+}
+
+}  // namespace jointscan::registration

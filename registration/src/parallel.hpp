@@ -1,0 +1,27 @@
+#pragma once
+// Fork-join over an index range with std::thread: [0, n) split into `threads` contiguous
+// blocks, fn(begin, end, block) on each. No spinning worker pool (an idle OpenMP team
+// spin-waits and steals the CPU from the busy thread on a loaded 2-core machine), and a
+// fixed partition, so per-block partial sums combine in a deterministic order.
+#include <algorithm>
+#include <thread>
+#include <vector>
+
+namespace jointscan::registration {
+
+template <typename Fn>
+void parallel_blocks(int n, int threads, Fn&& fn) {
+  threads = std::max(1, std::min(threads, n / 256 + 1));  // small ranges: not worth a thread
+  if (threads == 1) {
+    fn(0, n, 0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t)
+    pool.emplace_back([&, t] { fn(static_cast<int>(static_cast<long long>(n) * t / threads),
+                                  static_cast<int>(static_cast<long long>(n) * (t + 1) / threads), t); });
+  fn(0, static_cast<int>(static_cast<long long>(n) / threads), 0);
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace jointscan::registration

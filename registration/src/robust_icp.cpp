@@ -1,0 +1,242 @@
+#include "jointscan/registration/robust_icp.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/registration/local_geometry.hpp"
+#include "parallel.hpp"
+
+namespace jointscan::registration {
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+constexpr double kCutoff = 3.0;  // in units of c * sigma (Cauchy weight there: 0.1)
+
+// Robust scale from the lower quartile of |d|: for Gaussian residuals the 25% quantile of |d|
+// is 0.3186 sigma. Unlike the MAD (50%) it stays a scale of the overlap when up to 3/4 of the
+// source is off the target (partial overlap plus outliers or a moved part).
+double low_quantile_scale(std::vector<double> d) {
+  if (d.empty()) return 0.0;
+  for (double& v : d) v = std::abs(v);
+  auto q = d.begin() + d.size() / 4;
+  std::nth_element(d.begin(), q, d.end());
+  return *q / 0.3186;
+}
+
+// A deterministic random subset of at most `max_points` indices (all when max_points <= 0),
+// sorted to keep memory access local.
+std::vector<int> iteration_subset(std::size_t n, int max_points) {
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  if (max_points <= 0 || n <= static_cast<std::size_t>(max_points)) return all;
+  std::mt19937 rng(1);
+  for (int i = 0; i < max_points; ++i) {
+    std::uniform_int_distribution<std::size_t> pick(i, n - 1);
+    std::swap(all[i], all[pick(rng)]);
+  }
+  all.resize(max_points);
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+// Correspondences of transformed source points with the target, and their residuals.
+struct Matches {
+  std::vector<int> target_index;
+  std::vector<double> plane;  // n.(Tp - q)
+  std::vector<double> disc;   // signed distance to the disc of radius rho about q (header)
+};
+
+void match(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget& target, double rho,
+           int threads, Matches* m) {
+  std::vector<double> d2;
+  target.nearest(moved, &m->target_index, &d2, threads);
+  const int n = static_cast<int>(moved.size());
+  m->plane.resize(n);
+  m->disc.resize(n);
+  const auto& q = target.points();
+  const auto& normals = target.normals();
+  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  for (int i = begin; i < end; ++i) {
+    const int j = m->target_index[i];
+    const Eigen::Vector3d e = moved[i] - q[j];
+    const double along = normals[j].dot(e);
+    const double tangential = (e - along * normals[j]).norm();
+    const double off_disc = std::max(0.0, tangential - rho);
+    m->plane[i] = along;
+    m->disc[i] = std::copysign(std::sqrt(along * along + off_disc * off_disc), along);
+  }
+  });
+}
+
+// Weighted Gauss-Newton step (twist: rotation omega, translation dt, about the current pose).
+// Point-to-plane: r = n.(p' - q), dr/d(omega, dt) = [p' x n; n].
+// Point-to-point: e = p' - q, de/d(omega, dt) = [-[p']x, I].
+bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget& target,
+                const Matches& m, const std::vector<double>& w, ResidualMetric metric,
+                int threads, Vector6d* twist) {
+  const int n = static_cast<int>(moved.size());
+  std::vector<Matrix6d> A_part(threads, Matrix6d::Zero());
+  std::vector<Vector6d> b_part(threads, Vector6d::Zero());
+  const auto& q = target.points();
+  const auto& normals = target.normals();
+  parallel_blocks(n, threads, [&](int begin, int end, int t) {
+    Matrix6d A = Matrix6d::Zero();
+    Vector6d b = Vector6d::Zero();
+    for (int i = begin; i < end; ++i) {
+      if (w[i] <= 0) continue;
+      const Eigen::Vector3d& p = moved[i];
+      const int j = m.target_index[i];
+      if (metric == ResidualMetric::point_to_plane) {
+        Vector6d J;
+        J << p.cross(normals[j]), normals[j];
+        A.selfadjointView<Eigen::Upper>().rankUpdate(J, w[i]);
+        b -= w[i] * m.plane[i] * J;
+      } else {
+        Eigen::Matrix<double, 3, 6> J;
+        J << -(Eigen::Matrix3d() << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0)
+                  .finished(),
+            Eigen::Matrix3d::Identity();
+        const Eigen::Vector3d e = p - q[j];
+        A.selfadjointView<Eigen::Upper>().rankUpdate(J.transpose(), w[i]);
+        b -= w[i] * J.transpose() * e;
+      }
+    }
+    A_part[t] = A;
+    b_part[t] = b;
+  });
+  Matrix6d A = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  for (int t = 0; t < threads; ++t) A += A_part[t], b += b_part[t];  // fixed order: deterministic
+  A = A.selfadjointView<Eigen::Upper>();
+  // A tiny ridge keeps directions the geometry does not constrain (planes, cylinders) fixed.
+  A.diagonal().array() += 1e-12 * A.trace() + 1e-300;
+  *twist = A.ldlt().solve(b);
+  return twist->allFinite();
+}
+
+Eigen::Isometry3d twist_to_pose(const Vector6d& twist) {
+  Eigen::Isometry3d dT = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d omega = twist.head<3>();
+  const double angle = omega.norm();
+  if (angle > 0) dT.linear() = Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
+  dT.translation() = twist.tail<3>();
+  return dT;
+}
+
+void transform(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& subset,
+               const Eigen::Isometry3d& T, int threads, std::vector<Eigen::Vector3d>* out) {
+  const int n = static_cast<int>(subset.size());
+  out->resize(n);
+  parallel_blocks(n, threads, [&](int begin, int end, int) {
+    for (int i = begin; i < end; ++i) (*out)[i] = T * points[subset[i]];
+  });
+}
+
+}  // namespace
+
+RegistrationResult register_robust(const PointCloud& source, const PreparedTarget& target,
+                                   const Eigen::Isometry3d& T_target_from_source_init,
+                                   const RegistrationOptions& options) {
+  if (source.size() < 10)
+    throw InputError("the source has " + std::to_string(source.size()) +
+                     " points; registration needs at least 10");
+  const int threads = std::max(1, options.threads);
+  const std::vector<int> subset = iteration_subset(source.size(), options.max_iteration_points);
+
+  // Length scales, all from the data.
+  // Disc radius: two spacings, so that sampling gaps (beyond the median neighbour distance,
+  // e.g. 1 in 16 points of a random sampling) are not mistaken for distance to the surface.
+  const double rho = 2.0 * target.point_spacing();
+  const double noise_source = estimate_noise_sigma(source.points, 12, 2000, threads);
+  const double sigma_floor =
+      options.noise_sigma > 0
+          ? options.noise_sigma
+          : std::max(std::hypot(noise_source, target.noise_sigma()), 1e-6 * rho);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const int i : subset) centroid += source.points[i];
+  centroid /= static_cast<double>(subset.size());
+  double radius2 = 0;
+  for (const int i : subset) radius2 += (source.points[i] - centroid).squaredNorm();
+  const double radius = std::sqrt(radius2 / subset.size());
+  const double translation_tolerance = 0.01 * target.point_spacing();
+  const double rotation_tolerance = translation_tolerance / std::max(radius, rho);
+
+  RegistrationResult result;
+  Eigen::Isometry3d T = T_target_from_source_init;
+  std::vector<Eigen::Vector3d> moved;
+  Matches m;
+  std::vector<double> w(subset.size());
+  double sigma = 0;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    transform(source.points, subset, T, threads, &moved);
+    match(moved, target, rho, threads, &m);
+    const double scale = low_quantile_scale(m.disc);
+    sigma = it == 0 ? std::max(sigma_floor, scale) : std::max(sigma_floor, std::min(sigma, scale));
+    // Beyond kCutoff kernel constants a correspondence carries no weight: the tails of the
+    // Cauchy and Huber kernels would otherwise let many far points (a moved part) bias the pose.
+    const double cutoff = kCutoff * kernel_constant(options.kernel) * sigma;
+    // Pairs with a target point on the target's edge carry no weight either: a source point
+    // beyond the overlap finds its nearest neighbour there (Turk & Levoy's rule).
+    for (std::size_t i = 0; i < subset.size(); ++i)
+      w[i] = std::abs(m.disc[i]) <= cutoff && !target.boundary()[m.target_index[i]]
+                 ? robust_weight(options.kernel, m.disc[i], sigma)
+                 : 0.0;
+    Vector6d twist;
+    if (!solve_step(moved, target, m, w, options.metric, threads, &twist)) break;
+    T = twist_to_pose(twist) * T;
+    result.iterations = it + 1;
+    const bool small_step = twist.head<3>().norm() < rotation_tolerance &&
+                            twist.tail<3>().norm() < translation_tolerance;
+    if (small_step) {
+      if (sigma <= sigma_floor) {
+        result.converged = true;
+        break;
+      }
+      sigma = std::max(sigma_floor, sigma * options.anneal_factor);
+    }
+  }
+  T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
+  if (result.iterations == 0) sigma = std::max(sigma, sigma_floor);
+
+  // Residuals and weights of every source point at the final pose and scale.
+  std::vector<int> all(source.size());
+  std::iota(all.begin(), all.end(), 0);
+  transform(source.points, all, T, threads, &moved);
+  match(moved, target, rho, threads, &m);
+  result.T_target_from_source = T;
+  result.sigma = sigma;
+  result.inlier_threshold = 3.0 * sigma;
+  result.residuals = m.disc;
+  result.target_index = m.target_index;
+  result.weights.resize(source.size());
+  double sum2 = 0;
+  std::size_t inliers = 0;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    result.weights[i] = robust_weight(options.kernel, m.disc[i], sigma);
+    if (std::abs(m.disc[i]) < result.inlier_threshold) {
+      sum2 += m.disc[i] * m.disc[i];
+      ++inliers;
+    }
+  }
+  result.inlier_fraction = static_cast<double>(inliers) / source.size();
+  result.inlier_rmse = inliers > 0 ? std::sqrt(sum2 / inliers) : 0.0;
+  return result;
+}
+
+RegistrationResult register_robust(const PointCloud& source, const PointCloud& target,
+                                   const Eigen::Isometry3d& T_target_from_source_init,
+                                   const RegistrationOptions& options) {
+  TargetOptions target_options;
+  target_options.threads = options.threads;
+  return register_robust(source, PreparedTarget(target, target_options),
+                         T_target_from_source_init, options);
+}
+
+}  // namespace jointscan::registration

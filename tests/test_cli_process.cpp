@@ -1,0 +1,163 @@
+// `jointscan process` end to end: every SPEC output file, accuracy against the simulator's
+// ground truth, and bad input (exit codes, messages, nothing half-written).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/io/ply.hpp"
+#include "test_helpers.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using jointscan::test::run_jointscan;
+using jointscan::test::TempDir;
+using nlohmann::json;
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return json::parse(in);
+}
+
+Eigen::Vector3d vec(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+
+// testdata/pliers (the paper's ~30 deg case, object moved between scans) and one `process`
+// run over it, shared by the tests of this fixture.
+class ProcessPliers : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir("process_pliers");
+    scans_ = jointscan::test::testdata("pliers");
+    out_ = (dir_->path() / "out").string();
+    result_ = new jointscan::test::CommandResult(
+        run_jointscan("process \"" + scans_ + "\" -o \"" + out_ + "\""));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete dir_;
+  }
+  static TempDir* dir_;
+  static std::string scans_, out_;
+  static jointscan::test::CommandResult* result_;
+};
+TempDir* ProcessPliers::dir_ = nullptr;
+std::string ProcessPliers::scans_, ProcessPliers::out_;
+jointscan::test::CommandResult* ProcessPliers::result_ = nullptr;
+
+TEST_F(ProcessPliers, WritesEverySpecOutput) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->err;
+  EXPECT_NE(result_->err.find("align: scan 2 of 8"), std::string::npos) << result_->err;
+  const fs::path out(out_);
+  const json report = read_json(out / "report.json");
+  for (const char* key : {"jointscan_version", "input", "joint", "scans", "parts", "warnings"})
+    EXPECT_TRUE(report.contains(key)) << key;
+  for (const char* key : {"type", "axis", "point", "axis_moving", "center_moving", "axis_base",
+                          "center_base", "angle_range_deg", "uncertainty"})
+    EXPECT_TRUE(report["joint"].contains(key)) << key;
+  ASSERT_EQ(report["scans"].size(), 8u);
+  for (const auto& s : report["scans"])
+    for (const char* key : {"file", "joint_angle_deg", "pose_base", "pose_moving", "points",
+                            "points_base", "points_moving", "rms_base", "rms_moving"})
+      EXPECT_TRUE(s.contains(key)) << key;
+  for (const char* mesh : {"part_base.ply", "part_moving.ply", "axis.ply", "overlay.ply"}) {
+    const auto cloud = jointscan::read_ply((out / mesh).string());
+    EXPECT_GT(cloud.faces.size(), 0u) << mesh;
+    EXPECT_EQ(cloud.colors.size(), cloud.size()) << mesh;
+  }
+  for (const auto& s : report["scans"]) {
+    const std::string file = s["file"];
+    const auto input = jointscan::read_ply((fs::path(scans_) / file).string());
+    const auto labelled = jointscan::read_ply((out / "labels" / file).string());
+    ASSERT_EQ(labelled.size(), input.size()) << file;
+    ASSERT_EQ(labelled.labels.size(), input.size()) << file;
+    for (auto l : labelled.labels) ASSERT_TRUE(l == 0 || l == 1 || l == 2) << file;
+  }
+  std::ifstream poses(out / "poses.csv");
+  std::string header;
+  std::getline(poses, header);
+  EXPECT_EQ(header, "file,tx,ty,tz,qx,qy,qz,qw");
+  const auto estimate = run_jointscan("estimate \"" + (out / "poses.csv").string() + "\" --json");
+  EXPECT_EQ(estimate.exit_code, 0) << estimate.err;
+  // Nothing but the outputs: no temporary sibling left beside OUT_DIR.
+  for (const auto& e : fs::directory_iterator(dir_->path()))
+    EXPECT_EQ(e.path().filename().string().find(".out."), std::string::npos) << e.path();
+}
+
+TEST_F(ProcessPliers, AxisWithinThePaperHardCaseTolerance) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->err;
+  const json truth = read_json(fs::path(scans_) / "ground_truth.json");
+  const json report = read_json(fs::path(out_) / "report.json");
+  const Eigen::Vector3d axis = vec(report["joint"]["axis"]);
+  // Pliers at about 30 degrees of range: axis direction within 1.5 degrees (issue 6).
+  EXPECT_LE(jointscan::line_angle_deg(axis, vec(truth["axis_dir"])), 1.5);
+  EXPECT_NEAR(report["joint"]["angle_range_deg"].get<double>(),
+              truth["scans"].back()["joint_angle_deg"].get<double>(), 1.5);
+}
+
+TEST(ProcessBadInput, EmptyFolder) {
+  TempDir dir("process_empty");
+  fs::create_directories(dir.path() / "scans");
+  const auto r = run_jointscan("process \"" + dir.file("scans") + "\" -o \"" + dir.file("out") + "\" --quiet");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no *.ply scans"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "out"));
+}
+
+// Two tiny simulated scans plus a corrupt one.
+void make_scans(const TempDir& dir, int good) {
+  const auto sim = run_jointscan("simulate --object builtin:pliers --scans 2 --width 200 --height 150 "
+                                 "--seed 3 -o \"" + dir.file("sim") + "\"");
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  fs::create_directories(dir.path() / "scans");
+  for (int i = 0; i < good; ++i) {
+    const std::string name = "scan_0" + std::to_string(i) + ".ply";
+    fs::copy_file(dir.path() / "sim" / name, dir.path() / "scans" / name);
+  }
+  std::ofstream(dir.path() / "scans" / "scan_99_corrupt.ply") << "ply\nformat ascii 1.0\nelement vertex 5\n";
+}
+
+TEST(ProcessBadInput, OneScanAndACorruptOne) {
+  TempDir dir("process_one");
+  make_scans(dir, 1);
+  const auto r = run_jointscan("process \"" + dir.file("scans") + "\" -o \"" + dir.file("out") + "\" --quiet");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("need at least 2 readable scans"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("scan_99_corrupt.ply"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "out"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 2);
+}
+
+TEST(ProcessBadInput, CorruptScanAmongGoodOnesIsSkipped) {
+  TempDir dir("process_corrupt");
+  make_scans(dir, 2);
+  const auto r = run_jointscan("process \"" + dir.file("scans") + "\" -o \"" + dir.file("out") + "\" --quiet");
+  EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.err;  // two scans 0 and ~4 deg apart
+  EXPECT_NE(r.err.find("scan_99_corrupt.ply"), std::string::npos) << r.err;
+  const json report = read_json(dir.path() / "out" / "report.json");
+  EXPECT_EQ(report["input"]["scans"].size(), 2u);
+  bool named = false;
+  for (const auto& w : report["warnings"]) named |= w.get<std::string>().find("scan_99_corrupt.ply") != std::string::npos;
+  EXPECT_TRUE(named);
+}
+
+TEST(ProcessBadInput, UnwritableOutputFolder) {
+  TempDir dir("process_unwritable");
+  make_scans(dir, 2);
+  std::ofstream(dir.path() / "a_file") << "x";
+  const auto r = run_jointscan("process \"" + dir.file("scans") + "\" -o \"" +
+                               (dir.path() / "a_file" / "out").string() + "\" --quiet");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("cannot create the output folder"), std::string::npos) << r.err;
+}
+
+TEST(ProcessBadInput, MissingOutputOption) {
+  const auto r = run_jointscan("process /nonexistent");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("-o OUT_DIR"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -1,0 +1,155 @@
+// `jointscan simulate` end to end: the files a user gets, and exit 2 with a clear message for
+// each kind of bad input (nothing written then).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "jointscan/io/ply.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan {
+namespace {
+
+void write_text(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+// A description with box parts; `joint` is spliced in.
+std::string box_object(const std::string& joint, const std::string& base_mesh = R"({"box": {"min": [0,0,0], "max": [1,1,0.2]}})") {
+  return R"({"name": "boxes", "units": "m", "base": {"meshes": [)" + base_mesh +
+         R"(]}, "moving": {"meshes": [{"box": {"min": [0,0,0.2], "max": [1,0.1,1]}}]}, "joint": )" + joint + "}";
+}
+
+TEST(CliSimulate, HelpExplainsEveryOption) {
+  const auto r = test::run_jointscan("simulate --help");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* option : {"--object", "--scans", "--angles", "--noise", "--seed", "-o", "--width", "--table",
+                             "--reposition", "--dropout", "--outliers", "--mixed-pixels", "--ascii", "--unorganized"})
+    EXPECT_NE(r.out.find(option), std::string::npos) << option;
+}
+
+TEST(CliSimulate, WritesScansPosesAndGroundTruth) {
+  test::TempDir dir("cli_sim");
+  const std::string out = dir.file("out");
+  const auto r = test::run_jointscan("simulate --object builtin:pliers --scans 3 --width 200 --height 150 --seed 3 -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(out + "/ground_truth.json");
+  const nlohmann::json gt = nlohmann::json::parse(in);
+  EXPECT_EQ(gt["reference_file"], "scan_00.ply");
+  ASSERT_EQ(gt["scans"].size(), 3u);
+  EXPECT_DOUBLE_EQ(gt["scans"][2]["joint_angle_deg"].get<double>(), 30.0);  // default: the whole range
+  for (const auto& s : gt["scans"]) {
+    const PointCloud cloud = read_ply(out + "/" + s["file"].get<std::string>());
+    EXPECT_EQ(cloud.size(), s["points"].get<std::size_t>());
+    EXPECT_EQ(cloud.labels.size(), cloud.size());
+    EXPECT_EQ(cloud.grid_rows, 150);
+    EXPECT_EQ(cloud.grid_cols, 200);
+    EXPECT_GT(s["points_moving"].get<int>(), 100);
+    EXPECT_GT(s["points_base"].get<int>(), 100);
+  }
+  // poses.txt: one pose line per scan.
+  std::ifstream poses(out + "/poses.txt");
+  int lines = 0;
+  for (std::string line; std::getline(poses, line);) lines += !line.empty() && line[0] != '#';
+  EXPECT_EQ(lines, 3);
+}
+
+TEST(CliSimulate, AsciiUnorganizedScansWithATable) {
+  test::TempDir dir("cli_sim_ascii");
+  const auto r = test::run_jointscan("simulate --object builtin:laptop --angles 60,100 --width 80 --height 60 "
+                                     "--table --ascii --unorganized -o " + dir.file("o"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(dir.file("o/scan_01.ply"));
+  std::string first, second;
+  std::getline(in, first);
+  std::getline(in, second);
+  EXPECT_EQ(second, "format ascii 1.0");
+  const PointCloud cloud = read_ply(dir.file("o/scan_01.ply"));
+  EXPECT_FALSE(cloud.has_grid());
+  EXPECT_GT(std::count(cloud.labels.begin(), cloud.labels.end(), 3), 100);  // table points
+}
+
+struct BadInput {
+  std::string name, args, message;
+};
+
+TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
+  test::TempDir dir("cli_sim_bad");
+  write_text(dir.file("missing_mesh.json"), box_object(R"({"type": "revolute", "axis": [1,0,0], "range_deg": [0, 90]})",
+                                                       R"({"file": "no_such_mesh.stl"})"));
+  write_text(dir.file("malformed.json"), R"({"name": "x", "base": {"meshes": [)");
+  write_text(dir.file("zero_axis.json"), box_object(R"({"type": "revolute", "axis": [0,0,0], "range_deg": [0, 90]})"));
+  write_text(dir.file("good.json"), box_object(R"({"type": "revolute", "axis": [1,0,0], "point": [0,0,0.2], "range_deg": [0, 90]})"));
+  const std::vector<BadInput> cases = {
+      {"missing mesh", "--object " + dir.file("missing_mesh.json"), "no_such_mesh.stl: mesh file not found"},
+      {"unknown builtin", "--object builtin:teapot", "unknown builtin object 'teapot'"},
+      {"malformed JSON", "--object " + dir.file("malformed.json"), "malformed.json: malformed JSON"},
+      {"zero-length axis", "--object " + dir.file("zero_axis.json"), "zero_axis.json: the joint axis has zero length"},
+      {"angle outside range", "--object builtin:pliers --angles 0,45", "45 deg is outside the range [0, 30] deg"},
+      {"angle outside range (file)", "--object " + dir.file("good.json") + " --angles -10,20", "outside the range [0, 90]"},
+      {"missing description", "--object " + dir.file("nope.json"), "nope.json: cannot open"},
+      {"bad number", "--object builtin:pliers --noise abc", "--noise"},
+  };
+  for (const auto& c : cases) {
+    const std::string out = dir.file("out_" + std::to_string(&c - cases.data()));
+    const auto r = test::run_jointscan("simulate " + c.args + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out + "/ground_truth.json")) << c.name;
+  }
+  const auto no_out = test::run_jointscan("simulate --object builtin:pliers");
+  EXPECT_EQ(no_out.exit_code, 2);
+  EXPECT_NE(no_out.err.find("missing -o"), std::string::npos) << no_out.err;
+  // The good description works (so the failures above are the bad parts, not the format).
+  EXPECT_EQ(test::run_jointscan("simulate --object " + dir.file("good.json") + " --scans 2 --width 40 --height 30 -o " +
+                                dir.file("good_out")).exit_code, 0);
+}
+
+// testdata/README.md's commands reproduce the committed testdata (same seeds, same scans).
+TEST(CliSimulate, TestdataReadmeCommandsReproduceTheTestdata) {
+  std::ifstream readme(test::testdata("README.md"));
+  ASSERT_TRUE(readme) << "testdata/README.md missing";
+  test::TempDir dir("cli_sim_testdata");
+  int commands = 0;
+  for (std::string line; std::getline(readme, line);) {
+    const std::string prefix = "jointscan simulate ", out_flag = " -o testdata/";
+    const auto at = line.find(out_flag);
+    if (line.rfind(prefix, 0) != 0 || at == std::string::npos) continue;
+    const std::string set = line.substr(at + out_flag.size());
+    const std::string out = dir.file(set);
+    const auto r = test::run_jointscan(line.substr(std::string("jointscan ").size(), at - 10) + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << line << "\n" << r.err;
+    ++commands;
+    for (const auto& entry : std::filesystem::directory_iterator(test::testdata(set))) {
+      const std::string name = entry.path().filename().string();
+      const std::string fresh = out + "/" + name;
+      ASSERT_TRUE(std::filesystem::exists(fresh)) << set << "/" << name << " not regenerated";
+      if (entry.path().extension() == ".ply") {
+        const PointCloud a = read_ply(entry.path().string()), b = read_ply(fresh);
+        ASSERT_EQ(a.size(), b.size()) << set << "/" << name;
+        EXPECT_EQ(a.labels, b.labels) << set << "/" << name;
+        EXPECT_EQ(a.grid, b.grid) << set << "/" << name;
+        double worst = 0.0, extent = 0.0;
+        for (std::size_t k = 0; k < a.size(); ++k) {
+          worst = std::max(worst, (a.points[k] - b.points[k]).norm());
+          extent = std::max(extent, a.points[k].norm());
+        }
+        EXPECT_LE(worst, 1e-9 * extent) << set << "/" << name;
+      } else if (entry.path().extension() == ".json") {
+        std::ifstream fa(entry.path()), fb(fresh);
+        const auto ja = nlohmann::json::parse(fa), jb = nlohmann::json::parse(fb);
+        EXPECT_EQ(ja["scans"].size(), jb["scans"].size()) << set;
+        for (std::size_t i = 0; i < ja["scans"].size(); ++i) {
+          EXPECT_EQ(ja["scans"][i].value("points", 0), jb["scans"][i].value("points", 0)) << set << " scan " << i;
+          EXPECT_NEAR(ja["scans"][i]["pose_base"][0][3].get<double>(), jb["scans"][i]["pose_base"][0][3].get<double>(),
+                      1e-9 * (1.0 + std::abs(ja["scans"][i]["pose_base"][0][3].get<double>())));
+        }
+      }
+    }
+  }
+  EXPECT_EQ(commands, 3);
+}
+
+}  // namespace
+}  // namespace jointscan

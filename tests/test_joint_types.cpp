@@ -1,0 +1,67 @@
+// Every joint type: ML fits and BIC selection on simulated sequences (joint_simulation.hpp),
+// the parameter counts, and the real kitchen logs when present.
+#include <gtest/gtest.h>
+
+#include "jointscan/estimation/joint_simulation.hpp"
+#include "jointscan/estimation/model_selection.hpp"
+#include "jointscan/estimation/pose_io.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan {
+namespace {
+
+TEST(JointTypes, ParameterCountsFollowTheNesting) {
+  const int n = 40;
+  for (JointType outer : kAllJointTypes)
+    for (JointType inner : kAllJointTypes)
+      if (outer != inner && joint_type_contains(outer, inner))
+        EXPECT_GT(joint_parameter_count(outer, n), joint_parameter_count(inner, n))
+            << joint_type_name(outer) << " > " << joint_type_name(inner);
+  JointType t;
+  EXPECT_TRUE(parse_joint_type("helical", &t));
+  EXPECT_EQ(t, JointType::helical);
+  EXPECT_FALSE(parse_joint_type("hinge", &t));
+}
+
+TEST(JointTypes, SelectionFindsEverySimulatedType) {
+  for (JointType type : kAllJointTypes) {
+    int correct = 0;
+    const int trials = 4;
+    for (int k = 0; k < trials; ++k) {
+      std::mt19937_64 rng(1000 * static_cast<int>(type) + k);
+      JointSimulation s;
+      s.type = type;
+      s.samples = 40;
+      s.range_deg = 40;
+      const SimulatedJoint sim = simulate_joint(s, rng);
+      const JointSelection sel = select_joint_type(sim.poses);
+      correct += sel.best().type == type;
+      ASSERT_EQ(sel.candidates.size(), kAllJointTypes.size());
+    }
+    EXPECT_EQ(correct, trials) << joint_type_name(type);
+  }
+}
+
+TEST(JointTypes, FittedParametersMatchTheTruth) {
+  std::mt19937_64 rng(5);
+  for (JointType type : {JointType::prismatic, JointType::helical, JointType::planar, JointType::spherical}) {
+    JointSimulation s;
+    s.type = type;
+    s.samples = 60;
+    s.range_deg = 60;
+    const SimulatedJoint sim = simulate_joint(s, rng);
+    const JointFit f = fit_joint(type, sim.poses);
+    if (type == JointType::spherical) {
+      EXPECT_LT((f.center_a - sim.frame.center_a).norm(), 5.0);
+      EXPECT_LT((f.center_b - sim.frame.center_b).norm(), 5.0);
+    } else {
+      // Direction (prismatic), axis (helical), normal (planar): the joint frame's z axis.
+      EXPECT_LT(line_angle_deg(f.axis_a, sim.frame.axis_a), 2.0) << joint_type_name(type);
+      EXPECT_LT(line_angle_deg(f.axis_b, sim.frame.axis_b), 2.0) << joint_type_name(type);
+    }
+    if (type == JointType::helical) EXPECT_NEAR(std::abs(f.pitch), s.travel / (s.range_deg * M_PI / 180), 2.0);
+  }
+}
+
+}  // namespace
+}  // namespace jointscan

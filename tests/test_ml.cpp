@@ -1,0 +1,140 @@
+// SE(3) maximum-likelihood revolute fit (joint_models.hpp), its uncertainty and the Cramer-Rao
+// bound (crlb.hpp), against simulator ground truth (joint_simulation.hpp).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "jointscan/estimation/crlb.hpp"
+#include "jointscan/estimation/joint_models.hpp"
+#include "jointscan/estimation/joint_simulation.hpp"
+#include "jointscan/estimation/paper_estimator.hpp"
+#include "jointscan/estimation/se3_residual.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan {
+namespace {
+
+JointSimulation door(int samples, double range_deg, double outliers = 0) {
+  JointSimulation s;
+  s.type = JointType::revolute;
+  s.samples = samples;
+  s.range_deg = range_deg;
+  s.center_offset = 200;  // part frames far from the joint: the lever arm case
+  s.outlier_fraction = outliers;
+  return s;
+}
+
+TEST(Se3Residual, RightJacobiansInvertEachOtherAndMatchTheExpMap) {
+  const Eigen::Vector3d v(0.3, -0.5, 0.8), dv(1e-7, -2e-7, 3e-7);
+  EXPECT_LT((so3_right_jacobian(v) * so3_right_jacobian_inverse(v) - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  // exp(v + dv) = exp(v) exp(Jr(v) dv) to first order.
+  const Eigen::Matrix3d lhs = so3_exp(v + dv), rhs = so3_exp(v) * so3_exp(so3_right_jacobian(v) * dv);
+  EXPECT_LT((lhs - rhs).norm(), 1e-12);
+}
+
+TEST(MlRefinement, NoiseFreePosesGiveTheExactJoint) {
+  std::mt19937_64 rng(3);
+  JointSimulation s = door(30, 60);
+  s.gaussian = NoiseLevel{1e-12, 1e-12};
+  const SimulatedJoint sim = simulate_joint(s, rng);
+  const JointFit f = fit_joint(JointType::revolute, sim.poses);
+  EXPECT_LT(line_angle_deg(f.axis_a, sim.frame.axis_a), 1e-5);
+  EXPECT_LT(line_angle_deg(f.axis_b, sim.frame.axis_b), 1e-5);
+  EXPECT_LT(distance_to_line(f.center_a, sim.frame.center_a, sim.frame.axis_a), 1e-5);
+  EXPECT_LT(distance_to_line(f.center_b, sim.frame.center_b, sim.frame.axis_b), 1e-5);
+  EXPECT_EQ(f.num_outliers, 0);
+}
+
+// Over a few trials: ML error near the bound, better than the paper's closed form, noise
+// estimated without bias, and the 1-sigma close to the spread of the error.
+TEST(MlRefinement, ReachesTheBoundAndBeatsThePaperWithLeverArm) {
+  const NoiseLevel noise{M_PI / 180, 1.0};
+  double ml2 = 0, paper2 = 0, bound2 = 0, sigma2 = 0, rot = 0, trans = 0, ml_c2 = 0, paper_c2 = 0;
+  const int trials = 40;
+  for (int k = 0; k < trials; ++k) {
+    std::mt19937_64 rng(100 + k);
+    const SimulatedJoint sim = simulate_joint(door(60, 20), rng);
+    const JointFit f = fit_joint(JointType::revolute, sim.poses);
+    const RevoluteEstimate p = estimate_revolute(sim.poses);
+    const RevoluteBound b = revolute_crlb_se3(sim.frame, sim.angles_rad, noise);
+    ml2 += std::pow(line_angle_deg(f.axis_a, sim.frame.axis_a), 2);
+    paper2 += std::pow(line_angle_deg(p.joint.axis_a, sim.frame.axis_a), 2);
+    ml_c2 += std::pow(distance_to_line(f.center_a, sim.frame.center_a, sim.frame.axis_a), 2);
+    paper_c2 += std::pow(distance_to_line(p.joint.center_a, sim.frame.center_a, sim.frame.axis_a), 2);
+    bound2 += b.axis_a_deg * b.axis_a_deg;
+    sigma2 += f.uncertainty.axis_a_deg * f.uncertainty.axis_a_deg;
+    rot += f.noise.rotation_rad / trials;
+    trans += f.noise.translation / trials;
+  }
+  EXPECT_NEAR(rot, noise.rotation_rad, 0.05 * noise.rotation_rad);
+  EXPECT_NEAR(trans, noise.translation, 0.05 * noise.translation);
+  // 40 trials: the RMS is known to about +-11%.
+  EXPECT_LT(std::sqrt(ml2 / bound2), 1.3);
+  EXPECT_GT(std::sqrt(ml2 / bound2), 0.75);
+  EXPECT_LT(ml2, paper2);
+  EXPECT_LT(ml_c2, 0.6 * paper_c2);  // the lever arm: centers gain most
+  EXPECT_NEAR(std::sqrt(sigma2 / bound2), 1.0, 0.15);
+}
+
+TEST(MlRefinement, FlagsRandomOutlierPosesAndStaysAccurate) {
+  std::mt19937_64 rng(7);
+  const SimulatedJoint sim = simulate_joint(door(80, 45, 0.2), rng);
+  const JointFit f = fit_joint(JointType::revolute, sim.poses);
+  int true_flagged = 0, false_flagged = 0, outliers = 0;
+  for (std::size_t i = 0; i < sim.poses.size(); ++i) {
+    outliers += sim.outlier[i];
+    true_flagged += sim.outlier[i] && f.outlier[i];
+    false_flagged += !sim.outlier[i] && f.outlier[i];
+  }
+  ASSERT_GT(outliers, 5);
+  EXPECT_EQ(true_flagged, outliers);
+  EXPECT_LE(false_flagged, 1);
+  EXPECT_LT(line_angle_deg(f.axis_a, sim.frame.axis_a), 3.0);
+}
+
+TEST(Crlb, RotationOnlyBoundMatchesMethodMdForAnEvenSpread) {
+  std::vector<double> angles;
+  const int n = 2001;
+  const double range = M_PI / 2;
+  for (int k = 0; k < n; ++k) angles.push_back(range * k / (n - 1));
+  const double sigma = 0.01, rbar = std::sin(range / 2) / (range / 2);
+  const double expected = std::sqrt(2 * sigma * sigma / (n * (1 - rbar * rbar))) * 180 / M_PI;
+  EXPECT_NEAR(revolute_axis_crlb_rotation_only_deg(angles, sigma), expected, 1e-3 * expected);
+}
+
+TEST(Crlb, SE3BoundWithoutLeverArmApproachesTheRotationOnlyBoundForPreciseTranslations) {
+  // Centers at the part origins and nearly exact translations: the translations carry no
+  // information about the axis direction, so the full bound is the rotation-only one.
+  std::vector<double> angles;
+  for (int k = 0; k < 50; ++k) angles.push_back(0.02 * k);
+  RevoluteJoint j{Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  const RevoluteBound b = revolute_crlb_se3(j, angles, NoiseLevel{0.01, 1e-3});
+  const double rot_only = revolute_axis_crlb_rotation_only_deg(angles, 0.01);
+  EXPECT_NEAR(b.axis_a_deg, rot_only, 0.05 * rot_only);
+}
+
+}  // namespace
+}  // namespace jointscan
+
+namespace jointscan {
+namespace {
+
+TEST(CliMontecarloBeyondThePaper, GaussianRowsWithBoundAndConfusionMatrix) {
+  const auto r = test::run_jointscan(
+      "montecarlo --noise gaussian --center-offset 200 --ranges 45 --samples 20 --trials 6 "
+      "--methods paper,ml,crlb --outliers 0.1 --csv --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int rows = 0, crlb = 0;
+  for (std::size_t pos = 0; (pos = r.out.find('\n', pos)) != std::string::npos; ++pos) ++rows;
+  for (std::size_t pos = 0; (pos = r.out.find("crlb,", pos)) != std::string::npos; ++pos) ++crlb;
+  EXPECT_EQ(rows, 1 + 3 * 4);  // header + 3 methods x 4 params
+  EXPECT_EQ(crlb, 4);          // gaussian: axis and center bounds
+  const auto c = test::run_jointscan("montecarlo --classify --joint all --ranges 40 --samples 30 --trials 2 --csv");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_NE(c.out.find("planar,40,30"), std::string::npos) << c.out;
+  EXPECT_EQ(test::run_jointscan("montecarlo --joint hinge").exit_code, 2);
+  EXPECT_EQ(test::run_jointscan("montecarlo --noise laplace").exit_code, 2);
+}
+
+}  // namespace
+}  // namespace jointscan

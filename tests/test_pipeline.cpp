@@ -1,0 +1,145 @@
+// Pipeline building blocks against analytic cases: organized meshing, the axis arrow, the
+// report and poses files, the staged output folder.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/io/ply.hpp"
+#include "jointscan/pipeline/mesh.hpp"
+#include "jointscan/pipeline/output_folder.hpp"
+#include "jointscan/pipeline/report.hpp"
+#include "test_helpers.hpp"
+
+namespace {
+
+using namespace jointscan;
+using namespace jointscan::pipeline;
+
+// A rows x cols grid of points with unit spacing on z = 0, every cell holding its point.
+PointCloud grid_cloud(int rows, int cols) {
+  PointCloud c;
+  c.grid_rows = rows;
+  c.grid_cols = cols;
+  for (int r = 0; r < rows; ++r)
+    for (int k = 0; k < cols; ++k) {
+      c.grid.push_back(static_cast<int>(c.points.size()));
+      c.points.emplace_back(k, r, 0);
+    }
+  return c;
+}
+
+TEST(OrganizedMesh, TwoTrianglesPerFullQuadOneWithACornerMissing) {
+  const PointCloud c = grid_cloud(3, 3);
+  std::vector<std::uint8_t> keep(9, 1);
+  EXPECT_EQ(organized_mesh(c, keep, 2.0).faces.size(), 8u);
+  keep[0] = 0;  // corner: its quad keeps one triangle
+  const PointCloud m = organized_mesh(c, keep, 2.0);
+  EXPECT_EQ(m.faces.size(), 7u);
+  EXPECT_EQ(m.points.size(), 8u);  // only used vertices
+  keep.assign(9, 1);
+  keep[4] = 0;  // the centre: each of the four quads keeps one triangle
+  EXPECT_EQ(organized_mesh(c, keep, 2.0).faces.size(), 4u);
+  keep.assign(9, 1);
+  EXPECT_EQ(organized_mesh(c, keep, 0.9).faces.size(), 0u);  // every edge too long
+}
+
+// Grid columns along x (right), rows along y (down) and a sensor looking along +z (SPEC's
+// sensor frame): every face must face the sensor, normal towards -z.
+TEST(OrganizedMesh, EveryFaceFacesTheSensor) {
+  const PointCloud c = grid_cloud(4, 5);
+  const PointCloud m = organized_mesh(c, std::vector<std::uint8_t>(20, 1), 2.0);
+  for (const auto& f : m.faces) {
+    const Eigen::Vector3d n = (m.points[f[1]] - m.points[f[0]]).cross(m.points[f[2]] - m.points[f[0]]);
+    EXPECT_LT(n.z(), 0.0);
+  }
+}
+
+TEST(AxisArrow, SpansTheSegmentWithinItsRadius) {
+  const Eigen::Vector3d a(1, 2, 3), b(1, 2, 13);
+  const double radius = 0.2;
+  const PointCloud m = axis_arrow_mesh(a, b, radius, {255, 0, 0});
+  ASSERT_GT(m.faces.size(), 0u);
+  ASSERT_EQ(m.colors.size(), m.points.size());
+  double t_min = 1e9, t_max = -1e9;
+  for (const auto& p : m.points) {
+    const double t = (p - a).dot(Eigen::Vector3d::UnitZ());
+    t_min = std::min(t_min, t);
+    t_max = std::max(t_max, t);
+    EXPECT_LE((p - a - t * Eigen::Vector3d::UnitZ()).norm(), 2.5 * radius + 1e-12);
+  }
+  EXPECT_NEAR(t_min, 0.0, 1e-12);
+  EXPECT_NEAR(t_max, 10.0, 1e-12);
+  // Every edge of the arrow is shared by exactly two faces except the open shaft top, which
+  // sits inside the cone's base: 24 edges used once.
+  std::map<std::pair<int, int>, int> uses;
+  for (const auto& f : m.faces)
+    for (int k = 0; k < 3; ++k) {
+      const int u = f[k], v = f[(k + 1) % 3];
+      ++uses[{std::min(u, v), std::max(u, v)}];
+    }
+  int once = 0;
+  for (const auto& [e, count] : uses) {
+    EXPECT_LE(count, 2);
+    once += count == 1;
+  }
+  EXPECT_EQ(once, 24);
+}
+
+TEST(Report, PosesCsvIsTheMovingPartSeenFromTheBase) {
+  Report report;
+  ScanReport s;
+  s.file = "a.ply";
+  s.pose_base.translation() = Eigen::Vector3d(1, 0, 0);
+  s.pose_moving.translation() = Eigen::Vector3d(1, 2, 0);
+  s.pose_moving.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  report.scan_reports.push_back(s);
+  const std::string csv = poses_csv(report);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "file,tx,ty,tz,qx,qy,qz,qw");
+  // T_base_from_moving = pose_base^-1 pose_moving: translation (0, 2, 0), 90 deg about z.
+  EXPECT_NE(csv.find("a.ply,0,2,0,0,0,0.707106781187,0.707106781187"), std::string::npos) << csv;
+}
+
+TEST(Report, RigidJointHasNullAxisKeys) {
+  Report report;
+  report.joint.type = "rigid";
+  const auto j = nlohmann::json::parse(report_json(report));
+  EXPECT_EQ(j["joint"]["type"], "rigid");
+  EXPECT_TRUE(j["joint"]["axis"].is_null());
+  EXPECT_TRUE(j["joint"]["point"].is_null());
+  EXPECT_TRUE(j["parts"].contains("base"));
+  EXPECT_TRUE(j["parts"].contains("moving"));
+}
+
+TEST(StagedFolder, NothingLeftUnlessCommittedAndReplacesWhole) {
+  test::TempDir dir("staged");
+  const std::string out = dir.file("out");
+  {
+    StagedFolder staged(out);
+    std::ofstream(staged.file("report.json")) << "{}";
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+  std::filesystem::create_directories(out);
+  std::ofstream(dir.file("out/stale.txt")) << "old";
+  {
+    StagedFolder staged(out);
+    std::ofstream(staged.file("report.json")) << "{}";
+    staged.commit();
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/report.json")));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out/stale.txt")));
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()),
+                          std::filesystem::directory_iterator()), 1);
+}
+
+TEST(StagedFolder, FileInTheWayIsAnInputError) {
+  test::TempDir dir("staged_file");
+  std::ofstream(dir.file("f")) << "x";
+  EXPECT_THROW(StagedFolder(dir.file("f")), InputError);
+  EXPECT_THROW(StagedFolder(dir.file("f/out")), InputError);
+}
+
+}  // namespace

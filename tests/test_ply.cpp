@@ -1,0 +1,243 @@
+// PLY reading and writing: hand-made files with known content in every encoding, the real
+// Stanford scans, and each kind of malformed file (must be an InputError naming the file).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/io/ply.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan {
+namespace {
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+// The message of the InputError that reading `path` throws ("" when it does not throw).
+std::string read_error(const std::string& path) {
+  try {
+    read_ply(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+PointCloud sample_cloud() {
+  PointCloud c;
+  for (int i = 0; i < 6; ++i) {
+    c.points.emplace_back(0.1 * i + 1e-9, -2.5 * i, 1.0 / 3.0 + i);
+    c.normals.push_back(Eigen::Vector3d(i, 1, 2).normalized());
+    c.colors.push_back({static_cast<std::uint8_t>(i * 40), 7, 255});
+    c.confidence.push_back(0.25f * i);
+    c.labels.push_back(i % 3 - 1);
+  }
+  c.faces = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(3, 4, 5)};
+  c.grid_rows = 2;
+  c.grid_cols = 4;
+  c.grid = {0, -1, 1, 2, -1, 3, 4, 5};
+  return c;
+}
+
+class PlyRoundTrip : public ::testing::TestWithParam<PlyEncoding> {};
+
+TEST_P(PlyRoundTrip, EveryAttributeSurvives) {
+  test::TempDir dir("ply_roundtrip");
+  const PointCloud c = sample_cloud();
+  const std::string path = dir.file("c.ply");
+  write_ply(path, c, GetParam());
+  const PointCloud r = read_ply(path);
+  ASSERT_EQ(r.size(), c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    EXPECT_EQ(r.points[i], c.points[i]) << i;  // doubles are written losslessly
+    EXPECT_LT((r.normals[i] - c.normals[i]).norm(), 1e-6);
+    EXPECT_EQ(r.colors[i], c.colors[i]);
+    EXPECT_EQ(r.confidence[i], c.confidence[i]);
+    EXPECT_EQ(r.labels[i], c.labels[i]);
+  }
+  EXPECT_EQ(r.faces, c.faces);
+  EXPECT_EQ(r.grid_rows, 2);
+  EXPECT_EQ(r.grid_cols, 4);
+  EXPECT_EQ(r.grid, c.grid);
+}
+
+INSTANTIATE_TEST_SUITE_P(Encodings, PlyRoundTrip,
+                         ::testing::Values(PlyEncoding::ascii, PlyEncoding::binary_little_endian,
+                                           PlyEncoding::binary_big_endian));
+
+TEST(Ply, AsciiWithUnknownLinesElementsPropertiesAndPolygons) {
+  test::TempDir dir("ply_ascii");
+  const std::string path = dir.file("a.ply");
+  write_text(path,
+             "ply\r\nformat ascii 1.0\r\ncomment hello\r\nobj_info is_mesh 0\r\n"
+             "element camera 1\r\nproperty float view_px\r\nproperty list uchar float extra\r\n"
+             "element vertex 4\r\nproperty float x\r\nproperty float y\r\nproperty float z\r\n"
+             "property uchar intensity\r\nproperty float confidence\r\n"
+             "element face 1\r\nproperty uchar flags\r\nproperty list uchar int vertex_indices\r\n"
+             "end_header\r\n"
+             "7 3 1 2 3\r\n"
+             "0 0 0 9 0.5\r\n1 0 0 9 0.5\r\n+1 1.5e0 0 9 1\r\n0 1 -2.25 9 1\r\n"
+             "0 4 0 1 2 3\r\n");
+  const PointCloud c = read_ply(path);
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(c.points[2], Eigen::Vector3d(1, 1.5, 0));
+  EXPECT_EQ(c.points[3], Eigen::Vector3d(0, 1, -2.25));
+  EXPECT_TRUE(c.normals.empty());
+  EXPECT_TRUE(c.colors.empty());
+  ASSERT_EQ(c.confidence.size(), 4u);
+  EXPECT_EQ(c.confidence[2], 1.0f);
+  // The quad 0 1 2 3 is fanned into two triangles.
+  ASSERT_EQ(c.faces.size(), 2u);
+  EXPECT_EQ(c.faces[0], Eigen::Vector3i(0, 1, 2));
+  EXPECT_EQ(c.faces[1], Eigen::Vector3i(0, 2, 3));
+}
+
+// Big-endian bytes written by hand (independent of our writer): 1.5f = 3F C0 00 00.
+TEST(Ply, BinaryBigEndianFromKnownBytes) {
+  test::TempDir dir("ply_be");
+  const std::string path = dir.file("be.ply");
+  std::string data =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\n"
+      "property double y\nproperty short z\nproperty int label\nend_header\n";
+  const unsigned char bytes[] = {0x3F, 0xC0, 0x00, 0x00,                          // x = 1.5f
+                                 0xC0, 0x04, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,  // y = -2.5
+                                 0xFF, 0xFE,                                      // z = -2
+                                 0x00, 0x00, 0x01, 0x02};                         // label 258
+  data.append(reinterpret_cast<const char*>(bytes), sizeof bytes);
+  write_text(path, data);
+  const PointCloud c = read_ply(path);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.points[0], Eigen::Vector3d(1.5, -2.5, -2));
+  ASSERT_EQ(c.labels.size(), 1u);
+  EXPECT_EQ(c.labels[0], 258);
+}
+
+TEST(Ply, BinaryLittleEndianFromKnownBytes) {
+  test::TempDir dir("ply_le");
+  const std::string path = dir.file("le.ply");
+  std::string data =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
+      "property float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+      "property uchar blue\nend_header\n";
+  const unsigned char bytes[] = {0x00, 0x00, 0xC0, 0x3F, 0x00, 0x00, 0x00, 0x00,
+                                 0x00, 0x00, 0x80, 0xBF, 10,   20,   30};  // 1.5 0 -1
+  data.append(reinterpret_cast<const char*>(bytes), sizeof bytes);
+  write_text(path, data);
+  const PointCloud c = read_ply(path);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.points[0], Eigen::Vector3d(1.5, 0, -1));
+  ASSERT_EQ(c.colors.size(), 1u);
+  EXPECT_EQ(c.colors[0], (std::array<std::uint8_t, 3>{10, 20, 30}));
+}
+
+TEST(Ply, NonFinitePointsAreDroppedAndFacesAndGridRemapped) {
+  test::TempDir dir("ply_nan");
+  PointCloud c = sample_cloud();
+  c.points[1].x() = std::numeric_limits<double>::quiet_NaN();
+  c.points[4].z() = std::numeric_limits<double>::infinity();
+  const std::string path = dir.file("n.ply");
+  write_ply(path, c, PlyEncoding::ascii);
+  PlyReadStats stats;
+  const PointCloud r = read_ply(path, &stats);
+  EXPECT_EQ(stats.vertices_in_file, 6u);
+  EXPECT_EQ(stats.dropped_nonfinite, 2u);
+  ASSERT_EQ(r.size(), 4u);
+  EXPECT_EQ(r.points[1], c.points[2]);
+  EXPECT_EQ(r.labels[3], c.labels[5]);
+  EXPECT_TRUE(r.faces.empty());  // both triangles touched a dropped vertex
+  EXPECT_EQ(r.grid, (std::vector<std::int32_t>{0, -1, -1, 1, -1, 2, -1, 3}));
+}
+
+TEST(Ply, StanfordBunnyScanWithRangeGrid) {
+  const std::string path = test::shared_data("stanford-bunny/bun000.ply");
+  if (path.empty()) GTEST_SKIP() << "shared data absent";
+  const PointCloud c = read_ply(path);
+  ASSERT_EQ(c.size(), 40256u);  // `element vertex 40256`
+  EXPECT_EQ(c.grid_rows, 400);
+  EXPECT_EQ(c.grid_cols, 512);
+  ASSERT_EQ(c.grid.size(), 400u * 512u);
+  // Every vertex sits in exactly one grid cell.
+  std::vector<int> seen(c.size(), 0);
+  for (const std::int32_t cell : c.grid)
+    if (cell >= 0) ++seen[cell];
+  EXPECT_TRUE(std::all_of(seen.begin(), seen.end(), [](int s) { return s == 1; }));
+  // First vertex as in the file; the bunny is about 0.15 m across.
+  EXPECT_EQ(c.points[0].cast<float>(), Eigen::Vector3f(-0.06325f, 0.0359793f, 0.0420873f));
+  Eigen::Vector3d lo = c.points[0], hi = c.points[0];
+  for (const auto& p : c.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  EXPECT_GT((hi - lo).norm(), 0.1);
+  EXPECT_LT((hi - lo).norm(), 0.3);
+}
+
+// ---- malformed input: InputError naming the file and the problem
+
+struct BadCase {
+  const char* name;
+  std::string content;
+  const char* expected;  // a word the message must contain
+};
+
+std::string binary_vertices(int declared, int written) {
+  std::string s = "ply\nformat binary_little_endian 1.0\nelement vertex " +
+                  std::to_string(declared) +
+                  "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  s.append(static_cast<std::size_t>(written) * 12, '\0');
+  return s;
+}
+
+TEST(Ply, MalformedFilesAreInputErrorsNamingFileAndProblem) {
+  test::TempDir dir("ply_bad");
+  const std::string ascii_head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                 "property float y\nproperty float z\n";
+  const BadCase cases[] = {
+      {"empty", "", "empty"},
+      {"not_ply", "solid cube\nfacet normal 0 0 1\n", "not a PLY"},
+      {"no_end_header", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "end_header"},
+      {"no_format", "ply\nelement vertex 0\nproperty float x\nend_header\n", "format"},
+      {"bad_format", "ply\nformat utf16 1.0\nend_header\n", "format"},
+      {"truncated_binary", binary_vertices(100, 60), "truncated"},
+      {"truncated_binary_mid_vertex", binary_vertices(2, 1) + "abcd", "truncated"},
+      {"huge_count", binary_vertices(2000000000, 3), "truncated"},
+      {"ascii_fewer_vertices", ascii_head + "end_header\n1 2 3\n4 5 6\n", "truncated"},
+      {"ascii_more_data", ascii_head + "end_header\n1 2 3\n4 5 6\n7 8 9\n1 1 1\n", "counts"},
+      {"binary_more_data", binary_vertices(2, 3), "counts"},
+      {"ascii_garbage", ascii_head + "end_header\n1 2 3\n4 x 6\n7 8 9\n", "not a number"},
+      {"unsupported_type", "ply\nformat ascii 1.0\nelement vertex 1\nproperty int64 x\nend_header\n",
+       "unsupported property type"},
+      {"no_xyz", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n",
+       "x, y and z"},
+      {"face_index_out_of_range",
+       ascii_head + "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                    "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+       "refers to vertex"},
+      {"negative_count", "ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "element"},
+  };
+  for (const BadCase& bad : cases) {
+    const std::string path = dir.file(std::string(bad.name) + ".ply");
+    write_text(path, bad.content);
+    const std::string message = read_error(path);
+    EXPECT_NE(message.find(path), std::string::npos) << bad.name << ": '" << message << "'";
+    EXPECT_NE(message.find(bad.expected), std::string::npos) << bad.name << ": '" << message << "'";
+  }
+}
+
+TEST(Ply, MissingFileAndDirectoryAreInputErrors) {
+  test::TempDir dir("ply_missing");
+  EXPECT_NE(read_error(dir.file("nope.ply")).find("no such file"), std::string::npos);
+  EXPECT_NE(read_error(dir.path().string()).find("not a regular file"), std::string::npos);
+}
+
+TEST(Ply, WriteIntoMissingFolderFailsAndLeavesNothing) {
+  test::TempDir dir("ply_write");
+  const std::string path = dir.file("missing/c.ply");
+  EXPECT_THROW(write_ply(path, sample_cloud()), InputError);
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
+}  // namespace
+}  // namespace jointscan

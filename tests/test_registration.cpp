@@ -1,0 +1,271 @@
+// Robust ICP, its kernels and length scales, and the global alignment: analytic surfaces with
+// known transforms (in metres and in millimetres), articulated and outlier-ridden sources,
+// and one real bunny pair against its reference alignment.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/io/ply.hpp"
+#include "jointscan/registration/global_alignment.hpp"
+#include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/registration/robust_icp.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan::registration {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+double rotation_error_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return rotation_angle(a.rotation() * b.rotation().transpose()) / kDeg;
+}
+
+// A bumpy, asymmetric height field over [-1, 1]^2 (scaled by `scale`), so that no rigid
+// motion slides it onto itself; `n` random samples with Gaussian noise along z.
+PointCloud height_field(int n, double scale, double noise, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> g(0, noise);
+  PointCloud c;
+  for (int i = 0; i < n; ++i) {
+    const double x = u(rng), y = u(rng);
+    const double z = 0.25 * std::sin(2.5 * x + 0.5) * std::cos(3 * y) + 0.15 * x * x - 0.1 * x * y;
+    c.points.push_back(scale * Eigen::Vector3d(x, y, z + g(rng)));
+  }
+  return c;
+}
+
+Eigen::Isometry3d pose(const Eigen::Vector3d& axis, double angle_deg, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rotation_about(axis.normalized(), angle_deg * kDeg);
+  T.translation() = t;
+  return T;
+}
+
+PointCloud transformed(const PointCloud& c, const Eigen::Isometry3d& T) {
+  PointCloud out = c;
+  for (auto& p : out.points) p = T * p;
+  return out;
+}
+
+TEST(RobustKernel, WeightsHaveTheirDefiningValues) {
+  for (const auto k : {RobustKernel::cauchy, RobustKernel::huber, RobustKernel::tukey,
+                       RobustKernel::welsch}) {
+    EXPECT_DOUBLE_EQ(robust_weight(k, 0.0, 2.0), 1.0);
+    // Symmetric and non-increasing in |r|.
+    double previous = 1.0;
+    for (double r = 0.1; r < 20; r += 0.1) {
+      const double w = robust_weight(k, r, 1.0);
+      EXPECT_DOUBLE_EQ(w, robust_weight(k, -r, 1.0));
+      EXPECT_LE(w, previous + 1e-15);
+      previous = w;
+    }
+  }
+  // At r = c sigma: Cauchy 1/2, Huber 1, Welsch 1/e, Tukey 0 (and beyond).
+  EXPECT_NEAR(robust_weight(RobustKernel::cauchy, 2.3849 * 3, 3), 0.5, 1e-12);
+  EXPECT_NEAR(robust_weight(RobustKernel::huber, 1.345 * 3, 3), 1.0, 1e-12);
+  EXPECT_NEAR(robust_weight(RobustKernel::huber, 2 * 1.345 * 3, 3), 0.5, 1e-12);
+  EXPECT_NEAR(robust_weight(RobustKernel::welsch, 2.9846 * 3, 3), std::exp(-1.0), 1e-12);
+  EXPECT_EQ(robust_weight(RobustKernel::tukey, 4.6851 * 3 * 1.0001, 3), 0.0);
+  EXPECT_EQ(parse_robust_kernel("lorentzian"), RobustKernel::cauchy);
+  EXPECT_THROW(parse_robust_kernel("l2"), std::invalid_argument);
+}
+
+TEST(RobustKernel, MadScaleEstimatesGaussianSigmaDespiteOutliers) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 0.7);
+  std::uniform_real_distribution<double> wild(-100, 100);
+  std::vector<double> r;
+  for (int i = 0; i < 20000; ++i) r.push_back(i % 5 == 0 ? wild(rng) : g(rng));  // 20% outliers
+  // The median of |r| moves with the outliers by at most their share; still within 35%.
+  EXPECT_NEAR(mad_scale(r), 0.7, 0.25);
+  r.erase(std::remove_if(r.begin(), r.end(), [](double v) { return std::abs(v) > 5; }), r.end());
+  EXPECT_NEAR(mad_scale(r), 0.7, 0.05);
+}
+
+TEST(LocalGeometry, SpacingOfAGridAndItsUnits) {
+  std::vector<Eigen::Vector3d> grid;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 50; ++j) grid.emplace_back(0.002 * i, 0.002 * j, 0.0);
+  EXPECT_NEAR(estimate_point_spacing(grid), 0.002, 1e-8);  // float k-d tree
+  for (auto& p : grid) p *= 1000.0;  // millimetres
+  EXPECT_NEAR(estimate_point_spacing(grid), 2.0, 1e-6);
+}
+
+TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
+  // A tilted plane with Gaussian noise of 0.001 along its normal.
+  const Eigen::Vector3d n = Eigen::Vector3d(0.2, -0.3, 1).normalized();
+  const Eigen::Vector3d a = n.unitOrthogonal(), b = n.cross(a);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> g(0, 0.001);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 20000; ++i) points.push_back(u(rng) * a + u(rng) * b + g(rng) * n);
+  const Eigen::Vector3d viewpoint = -5.0 * n;
+  const LocalGeometry geo = estimate_local_geometry(points, 12, viewpoint, 2);
+  int facing = 0;
+  for (const auto& m : geo.normals) facing += m.dot(-n) > 0.95;
+  EXPECT_GT(facing, 0.97 * points.size());
+  EXPECT_NEAR(geo.noise_sigma, 0.001, 0.0003);
+  EXPECT_NEAR(estimate_noise_sigma(points), geo.noise_sigma, 0.0001);
+}
+
+// Registration of a resampled, noisy copy of the height field from a pose 8 deg / 0.1 scale
+// off the truth; the same in metres and in millimetres.
+class RegistersKnownMotion : public ::testing::TestWithParam<double> {};
+
+TEST_P(RegistersKnownMotion, RecoversTheTransform) {
+  const double scale = GetParam();
+  const PointCloud target = height_field(6000, scale, 0.002, 1);
+  const Eigen::Isometry3d T_true = pose({1, 2, -0.5}, 12.0, scale * Eigen::Vector3d(0.3, -0.1, 0.2));
+  // source = T_true^-1 (a different sampling of the same surface)
+  const PointCloud source = transformed(height_field(5000, scale, 0.002, 2), T_true.inverse());
+  const Eigen::Isometry3d T0 = pose({0, 1, 1}, 8.0, scale * Eigen::Vector3d(0.05, 0.05, -0.05)) * T_true;
+  const RegistrationResult r = register_robust(source, target, T0);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LT(rotation_error_deg(r.T_target_from_source, T_true), 0.05);
+  EXPECT_LT((r.T_target_from_source.translation() - T_true.translation()).norm(), 0.002 * scale);
+  // The floor of the scale is the noise of both clouds: sqrt(2) * 0.002 * scale.
+  EXPECT_NEAR(r.sigma, std::sqrt(2.0) * 0.002 * scale, 0.001 * scale);
+  EXPECT_GT(r.inlier_fraction, 0.95);
+  EXPECT_LT(r.inlier_rmse, 0.006 * scale);
+  ASSERT_EQ(r.weights.size(), source.size());
+  ASSERT_EQ(r.residuals.size(), source.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Units, RegistersKnownMotion, ::testing::Values(0.1, 100.0));
+
+TEST(RobustIcp, EveryKernelAndPointToPointConverge) {
+  const PointCloud target = height_field(4000, 1.0, 0.002, 3);
+  const Eigen::Isometry3d T_true = pose({0.3, -1, 0.2}, 5.0, Eigen::Vector3d(0.05, 0.02, -0.04));
+  const PointCloud source = transformed(height_field(3000, 1.0, 0.002, 4), T_true.inverse());
+  for (const auto kernel : {RobustKernel::cauchy, RobustKernel::huber, RobustKernel::tukey,
+                            RobustKernel::welsch}) {
+    for (const auto metric : {ResidualMetric::point_to_plane, ResidualMetric::point_to_point}) {
+      RegistrationOptions o;
+      o.kernel = kernel;
+      o.metric = metric;
+      o.max_iterations = 200;
+      const RegistrationResult r = register_robust(source, target, Eigen::Isometry3d::Identity(), o);
+      // Point-to-point is biased by the different samplings of source and target.
+      const bool plane = metric == ResidualMetric::point_to_plane;
+      EXPECT_LT(rotation_error_deg(r.T_target_from_source, T_true), plane ? 0.05 : 0.5)
+          << int(kernel) << " " << int(metric);
+      EXPECT_LT((r.T_target_from_source.translation() - T_true.translation()).norm(),
+                plane ? 0.002 : 0.02);
+    }
+  }
+}
+
+// A third of the surface (x > 1/3) turned about the hinge line x = 1/3 by 25 degrees: the
+// base aligns, and the moved points are down-weighted.
+TEST(RobustIcp, ArticulatedPartActsAsOutliers) {
+  const PointCloud target = height_field(8000, 1.0, 0.002, 5);
+  PointCloud source = height_field(8000, 1.0, 0.002, 6);
+  const Eigen::Vector3d hinge(1.0 / 3, 0, 0.1);
+  const Eigen::Matrix3d R = rotation_about(Eigen::Vector3d::UnitY(), 25 * kDeg);
+  std::vector<bool> moved(source.size());
+  for (std::size_t i = 0; i < source.size(); ++i)
+    if ((moved[i] = source.points[i].x() > 1.0 / 3))
+      source.points[i] = hinge + R * (source.points[i] - hinge);
+  const Eigen::Isometry3d T_true = pose({1, 1, 0}, 6.0, Eigen::Vector3d(0.04, 0, 0.03));
+  source = transformed(source, T_true.inverse());
+  const RegistrationResult r = register_robust(source, target, Eigen::Isometry3d::Identity());
+  EXPECT_LT(rotation_error_deg(r.T_target_from_source, T_true), 0.1);
+  std::size_t n_moved = 0, low = 0, base_high = 0;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    if (moved[i]) ++n_moved, low += r.weights[i] < 0.5;
+    else base_high += r.weights[i] >= 0.5;
+  }
+  EXPECT_GT(low, 0.9 * n_moved);
+  EXPECT_GT(base_high, 0.8 * (source.size() - n_moved));
+}
+
+TEST(RobustIcp, ThirtyPercentRandomOutliersDoNotCostAccuracy) {
+  const PointCloud target = height_field(6000, 1.0, 0.002, 7);
+  const Eigen::Isometry3d T_true = pose({-1, 0.5, 2}, 7.0, Eigen::Vector3d(0.03, -0.05, 0.02));
+  PointCloud source = transformed(height_field(5000, 1.0, 0.002, 8), T_true.inverse());
+  const RegistrationResult clean = register_robust(source, target, Eigen::Isometry3d::Identity());
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 1500; ++i) source.points.emplace_back(u(rng), u(rng), 0.5 * u(rng));
+  const RegistrationResult noisy = register_robust(source, target, Eigen::Isometry3d::Identity());
+  const double clean_error = rotation_error_deg(clean.T_target_from_source, T_true);
+  const double noisy_error = rotation_error_deg(noisy.T_target_from_source, T_true);
+  EXPECT_LT(clean_error, 0.05);
+  EXPECT_LT(noisy_error, 0.05);
+  EXPECT_LT((noisy.T_target_from_source.translation() - T_true.translation()).norm(), 0.002);
+}
+
+TEST(RobustIcp, TooFewPointsIsAnInputError) {
+  PointCloud tiny;
+  for (int i = 0; i < 9; ++i) tiny.points.emplace_back(i, i * i, 0);
+  const PointCloud target = height_field(100, 1.0, 0.0, 1);
+  EXPECT_THROW(register_robust(tiny, target, Eigen::Isometry3d::Identity()), InputError);
+  EXPECT_THROW(register_robust(target, tiny, Eigen::Isometry3d::Identity()), InputError);
+}
+
+// ---- the real bunny: 045 -> 000 against bun.conf (data README: p_common = R(q)^T p + t)
+
+Eigen::Isometry3d conf_pose(const std::string& conf, const std::string& file) {
+  std::ifstream in(conf);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream w(line);
+    std::string kind, name;
+    double tx, ty, tz, qx, qy, qz, qw;
+    if (w >> kind >> name >> tx >> ty >> tz >> qx >> qy >> qz >> qw && name == file) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix().transpose();
+      T.translation() = Eigen::Vector3d(tx, ty, tz);
+      return T;
+    }
+  }
+  ADD_FAILURE() << file << " not in " << conf;
+  return Eigen::Isometry3d::Identity();
+}
+
+struct BunnyPair {
+  PointCloud source, target;
+  Eigen::Isometry3d T_ref;
+};
+
+bool load_bunny_pair(BunnyPair* pair) {
+  const std::string dir = test::shared_data("stanford-bunny");
+  if (dir.empty()) return false;
+  pair->source = read_ply(dir + "/bun045.ply");
+  pair->target = read_ply(dir + "/bun000.ply");
+  pair->T_ref = conf_pose(dir + "/bun.conf", "bun000.ply").inverse() *
+                conf_pose(dir + "/bun.conf", "bun045.ply");
+  return true;
+}
+
+TEST(RobustIcpBunny, PerturbedReferenceConvergesToIt) {
+  BunnyPair b;
+  if (!load_bunny_pair(&b)) GTEST_SKIP() << "shared data absent";
+  const PreparedTarget target(b.target);
+  for (const auto& [axis, dir] : {std::pair{Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(-1, 0, 1)},
+                                  std::pair{Eigen::Vector3d(0, -1, 1), Eigen::Vector3d(2, 1, 0)}}) {
+    const Eigen::Isometry3d T0 = pose(axis, 5.0, 0.005 * dir.normalized()) * b.T_ref;
+    const RegistrationResult r = register_robust(b.source, target, T0);
+    EXPECT_LT(rotation_error_deg(r.T_target_from_source, b.T_ref), 0.3);
+    EXPECT_LT((r.T_target_from_source.translation() - b.T_ref.translation()).norm(), 0.001);
+    EXPECT_TRUE(r.converged);
+  }
+}
+
+TEST(GlobalAlignmentBunny, FromTheIdentityWithRefinement) {
+  BunnyPair b;
+  if (!load_bunny_pair(&b)) GTEST_SKIP() << "shared data absent";
+  const GlobalAlignmentResult g = align_globally(b.source, b.target);
+  ASSERT_TRUE(g.found);
+  const RegistrationResult r = register_robust(b.source, b.target, g.T_target_from_source);
+  EXPECT_LT(rotation_error_deg(r.T_target_from_source, b.T_ref), 0.5);
+}
+
+}  // namespace
+}  // namespace jointscan::registration

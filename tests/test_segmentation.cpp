@@ -1,0 +1,146 @@
+// Segmentation against independent truth: the free-space test on an analytic plane, and the
+// labels of simulated scans (simulator ground truth: per-point part label, true part poses).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/segmentation/motion_segmentation.hpp"
+#include "jointscan/segmentation/view_depth_map.hpp"
+#include "jointscan/simulation/articulated_object.hpp"
+#include "jointscan/simulation/scan_session.hpp"
+
+namespace {
+
+using namespace jointscan;
+using segmentation::Visibility;
+
+Eigen::Isometry3d iso(const RigidPose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = p.R;
+  T.translation() = p.t;
+  return T;
+}
+
+// A plane z = 2 sampled on a grid in front of the sensor at the origin.
+std::vector<Eigen::Vector3d> plane_scan(double spacing) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = -50; i <= 50; ++i)
+    for (int j = -50; j <= 50; ++j) pts.emplace_back(i * spacing, j * spacing, 2.0);
+  return pts;
+}
+
+TEST(ViewDepthMap, PlaneInFrontBehindOnAndOutside) {
+  const double spacing = 0.01;
+  const segmentation::ViewDepthMap view(plane_scan(spacing), spacing);
+  ASSERT_TRUE(view.valid());
+  const double tol = 0.005;
+  EXPECT_EQ(view.classify({0.1, 0.1, 1.5}, tol), Visibility::free_space);
+  EXPECT_EQ(view.classify({0.1, 0.1, 2.5}, tol), Visibility::occluded);
+  EXPECT_EQ(view.classify({0.1, 0.1, 2.001}, tol), Visibility::on_surface);
+  EXPECT_EQ(view.classify({3.0, 0.1, 2.0}, tol), Visibility::unknown);   // outside the view
+  EXPECT_EQ(view.classify({0.1, 0.1, -1.0}, tol), Visibility::unknown);  // behind the sensor
+}
+
+TEST(ViewDepthMap, ScaleFreeInMillimetres) {
+  auto pts = plane_scan(0.01);
+  for (auto& p : pts) p *= 1000.0;
+  const segmentation::ViewDepthMap view(pts, 10.0);
+  ASSERT_TRUE(view.valid());
+  EXPECT_EQ(view.classify({100, 100, 1500}, 5.0), Visibility::free_space);
+  EXPECT_EQ(view.classify({100, 100, 2500}, 5.0), Visibility::occluded);
+}
+
+TEST(ViewDepthMap, NoViewpointWhenPointsSurroundTheOrigin) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 200; ++i) {
+    const double a = 2 * M_PI * i / 200;
+    pts.emplace_back(std::cos(a), std::sin(a), 0.1 * (i % 7));
+  }
+  const segmentation::ViewDepthMap view(pts, 0.03);
+  EXPECT_FALSE(view.valid());
+  EXPECT_EQ(view.classify({0.5, 0, 0}, 0.01), Visibility::unknown);
+}
+
+// A small simulated cabinet session (door 0..60 deg, object repositioned), true poses.
+struct Session {
+  sim::ScanSession session;
+  std::vector<segmentation::ScanGeometry> geometry;
+  segmentation::SegmentationScale scale;
+  std::vector<Eigen::Isometry3d> T_ref_from_base, T_ref_from_moving;
+};
+
+Session make_session(const std::vector<double>& door_deg) {
+  const sim::ArticulatedObject object = sim::builtin_object("cabinet");
+  sim::ScanPlan plan;
+  for (double deg : door_deg) plan.joint_values.push_back(deg * M_PI / 180.0);
+  plan.reposition = true;
+  plan.reposition_yaw_deg = 10.0;
+  plan.seed = 7;
+  sim::PinholeCamera camera;
+  camera.width = 200;
+  camera.height = 150;
+  const sim::SensorSetup setup = sim::default_sensor_setup(object, plan, camera);
+  Session s;
+  s.session = sim::simulate_session(object, setup, plan, true, true);
+  std::vector<double> spacings, noises;
+  for (const auto& scan : s.session.scans) {
+    const auto g = registration::estimate_local_geometry(scan.cloud.points);
+    s.geometry.push_back({scan.cloud.points, g.normals});
+    spacings.push_back(registration::estimate_point_spacing(scan.cloud.points));
+    noises.push_back(g.noise_sigma);
+  }
+  std::sort(spacings.begin(), spacings.end());
+  std::sort(noises.begin(), noises.end());
+  s.scale.point_spacing = spacings[spacings.size() / 2];
+  s.scale.surface_tolerance = std::max(4.0 * noises[noises.size() / 2], 0.5 * s.scale.point_spacing);
+  const auto& ref = s.session.scans[0];
+  for (const auto& scan : s.session.scans) {
+    s.T_ref_from_base.push_back(iso(ref.pose_base) * iso(scan.pose_base).inverse());
+    s.T_ref_from_moving.push_back(iso(ref.pose_moving) * iso(scan.pose_moving).inverse());
+  }
+  return s;
+}
+
+// Fraction of points with a true part label (0 base, 1 moving) that carry that label.
+double label_accuracy(const sim::ScanSession& session, const segmentation::ScanLabels& labels) {
+  std::size_t right = 0, total = 0;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const auto& truth = session.scans[i].cloud.labels;
+    for (std::size_t k = 0; k < truth.size(); ++k) {
+      if (truth[k] != 0 && truth[k] != 1) continue;
+      ++total;
+      right += labels[i][k] == truth[k];
+    }
+  }
+  return static_cast<double>(right) / total;
+}
+
+TEST(MotionSegmenter, LabelsSimulatedScansFromTheBaseAlignmentAndFromPartPoses) {
+  Session s = make_session({0.0, 20.0, 40.0, 60.0});
+  const segmentation::MotionSegmenter segmenter(s.geometry, s.scale, 2);
+  const auto first = segmenter.label_from_base_alignment(s.T_ref_from_base);
+  ASSERT_EQ(first.size(), s.session.scans.size());
+  const double first_accuracy = label_accuracy(s.session, first);
+  EXPECT_GE(first_accuracy, 0.80);  // the first pass only seeds the part tracking
+  const auto refined = segmenter.label_from_part_poses(s.T_ref_from_base, s.T_ref_from_moving, first);
+  const double refined_accuracy = label_accuracy(s.session, refined);
+  EXPECT_GE(refined_accuracy, 0.97);
+  std::cout << "label accuracy: base alignment " << first_accuracy << ", part poses "
+            << refined_accuracy << "\n";
+}
+
+TEST(MotionSegmenter, NoJointMotionGivesNoMovingPart) {
+  // The object is repositioned between scans (different self-occlusion) but the door stays.
+  Session s = make_session({30.0, 30.0, 30.0});
+  const segmentation::MotionSegmenter segmenter(s.geometry, s.scale, 2);
+  const auto labels = segmenter.label_from_base_alignment(s.T_ref_from_base);
+  std::size_t moving = 0, total = 0;
+  for (const auto& l : labels) {
+    moving += std::count(l.begin(), l.end(), segmentation::kMoving);
+    total += l.size();
+  }
+  EXPECT_LT(static_cast<double>(moving) / total, 0.01);
+}
+
+}  // namespace

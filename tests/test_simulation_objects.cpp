@@ -1,0 +1,260 @@
+// Articulated objects and scan sessions: the built-in objects, the CAD dishwasher from its
+// description file, determinism, and the consistency of the written ground truth with the
+// scans (each scan's moving part, carried back by the true joint motion, lies on the
+// reference pose of the moving part's surface within the noise).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "jointscan/errors.hpp"
+#include "jointscan/io/ply.hpp"
+#include "jointscan/simulation/scan_session.hpp"
+#include "test_helpers.hpp"
+
+namespace jointscan::sim {
+namespace {
+
+using Eigen::Vector3d;
+
+// Distance from p to triangle (a, b, c) (Ericson, Real-Time Collision Detection 5.1.5).
+double point_triangle_distance(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return (p - a).norm();
+  const Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return (p - b).norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + d1 / (d1 - d3) * ab)).norm();
+  const Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return (p - c).norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + d2 / (d2 - d6) * ac)).norm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return (p - (b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b))).norm();
+  const double denom = 1.0 / (va + vb + vc);
+  return (p - (a + ab * vb * denom + ac * vc * denom)).norm();
+}
+
+double distance_to_mesh(const Vector3d& p, const TriangleMesh& m) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& t : m.triangles)
+    best = std::min(best, point_triangle_distance(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]));
+  return best;
+}
+
+RigidPose pose_from_json(const nlohmann::json& m) {
+  RigidPose p;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) p.R(r, c) = m[r][c].get<double>();
+    p.t[r] = m[r][3].get<double>();
+  }
+  return p;
+}
+Vector3d vec_from_json(const nlohmann::json& v) { return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()}; }
+
+// The description kept with the tests (its mesh paths are relative to the shared data folder).
+std::string dishwasher_description() {
+  return (std::filesystem::path(JOINTSCAN_TESTDATA_DIR).parent_path() / "tests/data/dishwasher.json").string();
+}
+
+TEST(BuiltinObjects, PliersAreToyPliersInMillimetres) {
+  const ArticulatedObject o = builtin_object("pliers");
+  EXPECT_EQ(o.units, "mm");
+  const auto [lo, hi] = bounding_box(o.base);
+  EXPECT_NEAR(hi.x() - lo.x(), 160.0, 10.0);  // about 160 mm long
+  EXPECT_GT(hi.z() - lo.z(), 3.0);            // real thickness for a range scanner
+  EXPECT_NEAR((o.joint.max_value - o.joint.min_value) * 180.0 / M_PI, 30.0, 1e-9);
+  // Opening the joint opens the jaws: the moving jaw tip moves away from the base jaw.
+  const RigidPose open = moving_in_base(o.joint, o.joint.max_value);
+  const Vector3d tip(48.0, 1.0, 8.0);
+  EXPECT_GT((open.R * tip + open.t).y(), tip.y() + 15.0);
+}
+
+TEST(BuiltinObjects, EveryBuiltinLoadsAndUnknownOnesAreRejected) {
+  for (const auto& name : builtin_object_names()) {
+    const ArticulatedObject o = load_object("builtin:" + name);
+    EXPECT_FALSE(o.base.empty()) << name;
+    EXPECT_FALSE(o.moving.empty()) << name;
+    EXPECT_NEAR(o.joint.axis.norm(), 1.0, 1e-12) << name;
+  }
+  EXPECT_EQ(builtin_object("cabinet").units, "m");
+  EXPECT_THROW(load_object("builtin:teapot"), InputError);
+}
+
+TEST(ObjectDescription, DishwasherLoadsWithItsHinge) {
+  const std::string shared = test::shared_data("cad/dishwasher/ktc_dishwasher.stl");
+  if (shared.empty()) GTEST_SKIP() << "../shared/data/cad/dishwasher is absent";
+  const ArticulatedObject o =
+      load_object_description(dishwasher_description(), test::shared_data(""));
+  EXPECT_NEAR(o.joint.axis.dot(Vector3d::UnitX()), 1.0, 1e-12);
+  EXPECT_NEAR((o.joint.point - Vector3d(0, 0.622, 0.05)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(o.joint.min_value, -1.5, 1e-12);
+  // Rotated into z-up: a cabinet about as tall as wide, the door closing its front (+y) face.
+  const auto [lo, hi] = bounding_box(o.base);
+  const auto [dlo, dhi] = bounding_box(o.moving);
+  EXPECT_GT(hi.z() - lo.z(), 0.5);
+  EXPECT_NEAR(dlo.y(), hi.y(), 0.1);
+  EXPECT_GT(dhi.z() - dlo.z(), 0.5);  // closed door stands upright
+  // Opened fully, the door lies flat (its extent along z collapses).
+  const auto [olo, ohi] = bounding_box(transformed(o.moving, moving_in_base(o.joint, -1.5)));
+  EXPECT_LT(ohi.z() - olo.z(), 0.2);
+  // A scan sees both the body and the half-open door.
+  ScanPlan plan;
+  plan.joint_values = {-1.2};
+  PinholeCamera cam;
+  cam.width = 160;
+  cam.height = 120;
+  const ScanSession s = simulate_session(o, default_sensor_setup(o, plan, cam), plan, true, true);
+  int base = 0, moving = 0;
+  for (int l : s.scans[0].cloud.labels) base += l == kLabelBase, moving += l == kLabelMoving;
+  EXPECT_GT(base, 500);
+  EXPECT_GT(moving, 500);
+}
+
+TEST(ScanSession, SameSeedSameScansOtherSeedOtherScans) {
+  const ArticulatedObject o = builtin_object("laptop");
+  ScanPlan plan;
+  plan.joint_values = default_joint_values(o, 2);
+  plan.reposition = true;
+  plan.reposition_shift = 0.02;
+  PinholeCamera cam;
+  cam.width = 120;
+  cam.height = 90;
+  const SensorSetup setup = default_sensor_setup(o, plan, cam);
+  const ScanSession a = simulate_session(o, setup, plan, true, true);
+  const ScanSession b = simulate_session(o, setup, plan, true, true);
+  ASSERT_EQ(a.scans[1].cloud.size(), b.scans[1].cloud.size());
+  for (std::size_t k = 0; k < a.scans[1].cloud.size(); ++k)
+    ASSERT_EQ(a.scans[1].cloud.points[k], b.scans[1].cloud.points[k]);
+  plan.seed = 2;
+  const ScanSession c = simulate_session(o, setup, plan, true, true);
+  EXPECT_GT((c.scans[1].pose_base.t - a.scans[1].pose_base.t).norm(), 0.0);
+}
+
+TEST(ScanSession, OutOfRangeJointValueIsRejected) {
+  const ArticulatedObject o = builtin_object("pliers");
+  ScanPlan plan;
+  plan.joint_values = {0.0, 45.0 * M_PI / 180.0};
+  EXPECT_THROW(simulate_session(o, default_sensor_setup(o, plan, PinholeCamera()), plan, false, false), InputError);
+}
+
+// The written ground truth against the written scans, through files as a user sees them.
+void check_ground_truth(const ArticulatedObject& o, ScanPlan plan, int width) {
+  PinholeCamera cam;
+  cam.width = width;
+  cam.height = width * 3 / 4;
+  SensorSetup setup = default_sensor_setup(o, plan, cam);
+  setup.sensor.errors.outlier_fraction = 0.0;
+  const double sigma = setup.sensor.errors.sigma;
+  const ScanSession session = simulate_session(o, setup, plan, true, true);
+  test::TempDir dir("sim_gt");
+  SessionOutput out;
+  out.dir = dir.path().string();
+  write_session(session, o, setup, plan, out);
+
+  std::ifstream in(dir.file("ground_truth.json"));
+  const nlohmann::json gt = nlohmann::json::parse(in);
+  const Vector3d axis = vec_from_json(gt["axis_dir"]), point = vec_from_json(gt["axis_point"]);
+  EXPECT_EQ(gt["reference_file"], "scan_00.ply");
+  const RigidPose base_ref = pose_from_json(gt["scans"][0]["pose_base"]);
+  // The joint in the base frame, carried into the reference frame, is the reference axis.
+  EXPECT_NEAR(axis.dot(base_ref.R * vec_from_json(gt["axis_base"])), 1.0, 1e-12);
+  if (gt["joint_type"] == "revolute")  // (a prismatic axis is a direction, its point arbitrary)
+    EXPECT_LT(distance_to_line(base_ref.R * vec_from_json(gt["center_base"]) + base_ref.t, point, axis), 1e-9);
+  const RigidPose moving_ref = pose_from_json(gt["scans"][0]["pose_moving"]);
+  const TriangleMesh moving_surface_ref = transformed(o.moving, moving_ref);
+  const TriangleMesh base_surface_ref = transformed(o.base, base_ref);
+
+  for (std::size_t i = 1; i < gt["scans"].size(); ++i) {
+    const auto& entry = gt["scans"][i];
+    const PointCloud cloud = read_ply(dir.file(entry["file"].get<std::string>()));
+    ASSERT_EQ(cloud.labels.size(), cloud.size());
+    const RigidPose base_i = pose_from_json(entry["pose_base"]);
+    // Scan i -> reference frame by the base part's motion, then undo the joint motion about
+    // the ground-truth axis by the ground-truth angle.
+    const Eigen::Matrix3d R_back = base_ref.R * base_i.R.transpose();
+    const Vector3d t_back = base_ref.t - R_back * base_i.t;
+    // Undo the joint motion: p -> R_joint (p - point) + point + t_joint.
+    Eigen::Matrix3d R_joint = Eigen::Matrix3d::Identity();
+    Vector3d t_joint = Vector3d::Zero();
+    if (gt["joint_type"] == "revolute")
+      R_joint = rotation_about(axis, -entry["joint_angle_deg"].get<double>() * M_PI / 180.0);
+    else
+      t_joint = -entry["joint_offset"].get<double>() * axis;
+    std::vector<double> moving_err, base_err;
+    for (std::size_t k = 0; k < cloud.size(); k += 7) {
+      const Vector3d p = R_back * cloud.points[k] + t_back;
+      if (cloud.labels[k] == kLabelMoving) moving_err.push_back(distance_to_mesh(R_joint * (p - point) + point + t_joint, moving_surface_ref));
+      if (cloud.labels[k] == kLabelBase) base_err.push_back(distance_to_mesh(p, base_surface_ref));
+    }
+    ASSERT_GT(moving_err.size(), 50u) << "scan " << i;
+    ASSERT_GT(base_err.size(), 50u) << "scan " << i;
+    for (auto* errs : {&moving_err, &base_err}) {
+      double sq = 0.0, worst = 0.0;
+      for (double e : *errs) sq += e * e, worst = std::max(worst, e);
+      // Distances to the surface are |noise| * cos(incidence): rms at most sigma, none wild.
+      EXPECT_LE(std::sqrt(sq / errs->size()), 1.1 * sigma) << "scan " << i;
+      ::testing::Test::RecordProperty((errs == &moving_err ? "moving_rms_over_sigma_scan" : "base_rms_over_sigma_scan") +
+                         std::to_string(i), std::to_string(std::sqrt(sq / errs->size()) / sigma));
+      EXPECT_LE(worst, 6.0 * sigma) << "scan " << i;
+    }
+    // The wrong angle (no joint motion undone) puts the moving part far off its surface.
+    double sq_wrong = 0.0;
+    int n_wrong = 0;
+    for (std::size_t k = 0; k < cloud.size(); k += 7)
+      if (cloud.labels[k] == kLabelMoving) {
+        const double e = distance_to_mesh(R_back * cloud.points[k] + t_back, moving_surface_ref);
+        sq_wrong += e * e, ++n_wrong;
+      }
+    EXPECT_GT(std::sqrt(sq_wrong / n_wrong), 3.0 * sigma) << "scan " << i;
+  }
+}
+
+TEST(ScanSession, GroundTruthMapsPliersScansOntoTheReference) {
+  const ArticulatedObject o = builtin_object("pliers");
+  ScanPlan plan;
+  plan.joint_values = {0.0, 12.0 * M_PI / 180.0, 30.0 * M_PI / 180.0};
+  plan.reposition = true;
+  plan.reposition_shift = 10.0;
+  plan.reposition_tilt_deg = 5.0;
+  plan.table = true;
+  check_ground_truth(o, plan, 240);
+}
+
+TEST(ScanSession, GroundTruthMapsCabinetScansOntoTheReference) {
+  const ArticulatedObject o = builtin_object("cabinet");
+  ScanPlan plan;
+  plan.joint_values = {0.0, 45.0 * M_PI / 180.0, 90.0 * M_PI / 180.0};
+  plan.reposition = true;
+  plan.reposition_shift = 0.1;
+  check_ground_truth(o, plan, 320);
+}
+
+TEST(ScanSession, GroundTruthMapsPrismaticScansOntoTheReference) {
+  test::TempDir dir("sim_prismatic");
+  const std::string path = dir.file("drawer.json");
+  std::ofstream(path) << R"({"name": "drawer", "units": "m",
+    "base": {"meshes": [{"box": {"min": [-0.3, 0, 0], "max": [0.3, 0.5, 0.02]}},
+                        {"box": {"min": [-0.3, 0.48, 0], "max": [0.3, 0.5, 0.3]}},
+                        {"box": {"min": [-0.3, 0, 0.28], "max": [0.3, 0.5, 0.3]}}]},
+    "moving": {"meshes": [{"box": {"min": [-0.25, 0.01, 0.03], "max": [0.25, 0.45, 0.2]}},
+                          {"box": {"min": [-0.29, -0.02, 0.02], "max": [0.29, 0.01, 0.27]}}]},
+    "joint": {"type": "prismatic", "axis": [0, -2, 0], "range": [0, 0.35]},
+    "view": {"direction": [0.4, -1, 0.9]}})";
+  const ArticulatedObject o = load_object_description(path);
+  EXPECT_NEAR(o.joint.axis.y(), -1.0, 1e-12);  // normalized
+  ScanPlan plan;
+  plan.joint_values = {0.0, 0.15, 0.3};
+  plan.reposition = true;
+  plan.reposition_shift = 0.05;
+  check_ground_truth(o, plan, 240);
+}
+
+}  // namespace
+}  // namespace jointscan::sim
