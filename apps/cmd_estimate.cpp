@@ -12,11 +12,10 @@
 #include "jointscan/estimation/model_selection.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
 #include "jointscan/estimation/pose_io.hpp"
+#include "jointscan/io/json_eigen.hpp"
 
 namespace jointscan::apps {
 namespace {
-
-nlohmann::json to_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 nlohmann::json estimate_json(const RevoluteEstimate& e, const PoseFile& file) {
   const auto& poses = file.poses;
@@ -30,10 +29,10 @@ nlohmann::json estimate_json(const RevoluteEstimate& e, const PoseFile& file) {
   const auto& d = e.diagnostics;
   nlohmann::json j;
   j["type"] = "revolute";
-  j["axis_A"] = to_json(e.joint.axis_a);
-  j["axis_B"] = to_json(e.joint.axis_b);
-  j["center_A"] = to_json(e.joint.center_a);
-  j["center_B"] = to_json(e.joint.center_b);
+  j["axis_A"] = json_vector(e.joint.axis_a);
+  j["axis_B"] = json_vector(e.joint.axis_b);
+  j["center_A"] = json_vector(e.joint.center_a);
+  j["center_B"] = json_vector(e.joint.center_b);
   j["angles_deg"] = angles;
   j["angle_range_deg"] = d.angle_range_deg;
   j["rms_rotation_deg"] = e.rms_rotation_deg;
@@ -60,7 +59,7 @@ nlohmann::json estimate_json(const RevoluteEstimate& e, const PoseFile& file) {
                                                    e.center_null_direction.data() + 6);
   j["diagnostics"] = {{"num_poses", d.num_poses},
                       {"format", pose_format_name(file.format)},
-                      {"singular_values", to_json(d.singular_values)},
+                      {"singular_values", json_vector(d.singular_values)},
                       {"singular_value_gap", d.singular_value_gap}};
   j["warnings"] = d.warnings;
   return j;
@@ -86,10 +85,10 @@ void apply_selection(nlohmann::json& j, const JointSelection& sel) {
   j["paper"] = paper;
   j["type"] = joint_type_name(w.type);
   const nlohmann::json null;
-  j["axis_A"] = has_axis(w.type) ? to_json(w.axis_a) : null;
-  j["axis_B"] = has_axis(w.type) ? to_json(w.axis_b) : null;
-  j["center_A"] = to_json(w.center_a);
-  j["center_B"] = to_json(w.center_b);
+  j["axis_A"] = has_axis(w.type) ? json_vector(w.axis_a) : null;
+  j["axis_B"] = has_axis(w.type) ? json_vector(w.axis_b) : null;
+  j["center_A"] = json_vector(w.center_a);
+  j["center_B"] = json_vector(w.center_b);
   if (w.type == JointType::rigid || w.type == JointType::prismatic) {
     nlohmann::json R = nlohmann::json::array();
     for (int r = 0; r < 3; ++r) R.push_back({w.rest.R(r, 0), w.rest.R(r, 1), w.rest.R(r, 2)});

@@ -11,6 +11,7 @@
 #include "cli.hpp"
 #include "commands.hpp"
 #include "jointscan/errors.hpp"
+#include "jointscan/io/json_eigen.hpp"
 #include "jointscan/estimation/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
@@ -161,8 +162,7 @@ int run_register(int argc, char** argv) {
   const Eigen::Matrix4d M = result.T_target_from_source.matrix();
   if (json) {
     nlohmann::json out;
-    out["transform"] = nlohmann::json::array();
-    for (int r = 0; r < 4; ++r) out["transform"].push_back({M(r, 0), M(r, 1), M(r, 2), M(r, 3)});
+    out["transform"] = json_matrix(M);
     out["rmse"] = result.inlier_rmse;
     out["inlier_fraction"] = result.inlier_fraction;
     out["iterations"] = result.iterations;

@@ -4,26 +4,16 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "jointscan/io/json_eigen.hpp"
+
 namespace jointscan::pipeline {
 
 namespace {
 
 using nlohmann::json;
 
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-json matrix(const Eigen::Isometry3d& T) {
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r) {
-    json row = json::array();
-    for (int c = 0; c < 4; ++c) row.push_back(T.matrix()(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
 json joint_json(const JointReport& j) {
-  auto axis_or_null = [&](const Eigen::Vector3d& v) { return j.has_axis ? vec(v) : json(); };
+  auto axis_or_null = [&](const Eigen::Vector3d& v) { return j.has_axis ? json_vector(v) : json(); };
   json out;
   out["type"] = j.type;
   out["axis"] = axis_or_null(j.axis);
@@ -51,8 +41,8 @@ std::string report_json(const Report& report) {
   for (const auto& s : report.scan_reports) {
     scans.push_back({{"file", s.file},
                      {"joint_angle_deg", s.joint_angle_deg},
-                     {"pose_base", matrix(s.pose_base)},
-                     {"pose_moving", matrix(s.pose_moving)},
+                     {"pose_base", json_matrix(s.pose_base.matrix())},
+                     {"pose_moving", json_matrix(s.pose_moving.matrix())},
                      {"points", s.points},
                      {"points_base", s.points_base},
                      {"points_moving", s.points_moving},

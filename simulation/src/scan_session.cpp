@@ -10,6 +10,7 @@
 #include "jointscan/errors.hpp"
 #include "jointscan/estimation/pose_simulation.hpp"
 #include "jointscan/io/atomic_file.hpp"
+#include "jointscan/io/json_eigen.hpp"
 
 namespace jointscan::sim {
 
@@ -78,14 +79,6 @@ TriangleMesh table_plate(const ArticulatedObject& object, const ObjectExtent& ex
   return plate;
 }
 
-nlohmann::json matrix4(const RigidPose& p) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) rows.push_back({p.R(r, 0), p.R(r, 1), p.R(r, 2), p.t[r]});
-  rows.push_back({0.0, 0.0, 0.0, 1.0});
-  return rows;
-}
-
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace
 
@@ -212,14 +205,14 @@ void write_session(const ScanSession& session, const ArticulatedObject& object,
   gt["units"] = object.units;
   gt["joint_type"] = revolute ? "revolute" : "prismatic";
   if (scanned) gt["reference_file"] = scan_file_name(0, n);
-  gt["axis_dir"] = vec(session.axis_dir_ref);
-  gt["axis_point"] = vec(session.axis_point_ref);
+  gt["axis_dir"] = json_vector(session.axis_dir_ref);
+  gt["axis_point"] = json_vector(session.axis_point_ref);
   // The moving part's model frame is the base frame at joint value 0, so the joint has the
   // same coordinates in both.
-  gt["axis_base"] = vec(joint.axis);
-  gt["center_base"] = vec(joint.point);
-  gt["axis_moving"] = vec(joint.axis);
-  gt["center_moving"] = vec(joint.point);
+  gt["axis_base"] = json_vector(joint.axis);
+  gt["center_base"] = json_vector(joint.point);
+  gt["axis_moving"] = json_vector(joint.axis);
+  gt["center_moving"] = json_vector(joint.point);
   const std::string range_key = revolute ? "joint_range_deg" : "joint_range";
   gt[range_key] = {joint_value_to_user(joint, joint.min_value), joint_value_to_user(joint, joint.max_value)};
   gt["labels"] = {{"0", "base part"}, {"1", "moving part"}, {"3", "support plane (table)"},
@@ -236,7 +229,7 @@ void write_session(const ScanSession& session, const ArticulatedObject& object,
                   {"max_incidence_deg", err.max_incidence_deg},
                   {"outlier_fraction", err.outlier_fraction}, {"outlier_spread", err.outlier_spread},
                   {"mixed_pixel_fraction", err.mixed_pixel_fraction},
-                  {"pose_world_from_sensor", matrix4(session.T_world_from_sensor)}};
+                  {"pose_world_from_sensor", json_matrix(session.T_world_from_sensor)}};
   gt["plan"] = {{"seed", plan.seed}, {"table", plan.table}, {"reposition", plan.reposition},
                 {"reposition_yaw_deg", plan.reposition_yaw_deg},
                 {"reposition_tilt_deg", plan.reposition_tilt_deg},
@@ -253,8 +246,8 @@ void write_session(const ScanSession& session, const ArticulatedObject& object,
       entry["joint_offset"] = s.joint_value - q0;
       entry["joint_value"] = s.joint_value;
     }
-    entry["pose_base"] = matrix4(s.pose_base);
-    entry["pose_moving"] = matrix4(s.pose_moving);
+    entry["pose_base"] = json_matrix(s.pose_base);
+    entry["pose_moving"] = json_matrix(s.pose_moving);
     if (scanned) {
       std::size_t counts[5] = {0, 0, 0, 0, 0};
       for (int l : s.cloud.labels) ++counts[std::clamp(l, 0, 4)];
