@@ -433,10 +433,11 @@ class BodyReader {
     return p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index");
   }
 
-  void read_faces(const Element& e, std::size_t vertex_count, PointCloud* c) {
-    check_plausible(e);
-    c->faces.reserve(c->faces.size() + e.count);
-    std::vector<std::int32_t> polygon;
+  // Calls `use(i, values)` with the raw entries of item i's vertex-index list (faces and the
+  // range grid store their indices this way); every other property of the item is skipped.
+  template <typename Use>
+  void for_each_index_list(const Element& e, Use use) {
+    std::vector<double> values;
     for (std::size_t i = 0; i < e.count; ++i) {
       for (const Property& p : e.props) {
         if (!is_index_list(p)) {
@@ -445,16 +446,28 @@ class BodyReader {
         }
         std::size_t n;
         if (!list_length(p, &n)) truncated(e, i);
-        polygon.resize(n);
+        values.clear();  // grown as read, so a bogus length cannot allocate past the data
         for (std::size_t k = 0; k < n; ++k) {
           double v;
           if (!value(p.type, &v)) truncated(e, i);
-          polygon[k] = vertex_index(v, vertex_count, e, i);
+          values.push_back(v);
         }
-        for (std::size_t k = 2; k < n; ++k)  // fan
-          c->faces.emplace_back(polygon[0], polygon[k - 1], polygon[k]);
+        use(i, values);
       }
     }
+  }
+
+  void read_faces(const Element& e, std::size_t vertex_count, PointCloud* c) {
+    check_plausible(e);
+    c->faces.reserve(c->faces.size() + e.count);
+    std::vector<std::int32_t> polygon;
+    for_each_index_list(e, [&](std::size_t i, const std::vector<double>& values) {
+      polygon.resize(values.size());
+      for (std::size_t k = 0; k < values.size(); ++k)
+        polygon[k] = vertex_index(values[k], vertex_count, e, i);
+      for (std::size_t k = 2; k < polygon.size(); ++k)  // fan
+        c->faces.emplace_back(polygon[0], polygon[k - 1], polygon[k]);
+    });
   }
 
   // Stanford range grid: one list per cell, empty for no return, else the vertex index.
@@ -467,21 +480,9 @@ class BodyReader {
     }
     check_plausible(e);
     c->grid.assign(e.count, -1);
-    for (std::size_t i = 0; i < e.count; ++i) {
-      for (const Property& p : e.props) {
-        if (!is_index_list(p)) {
-          skip_property(e, i, p);
-          continue;
-        }
-        std::size_t n;
-        if (!list_length(p, &n)) truncated(e, i);
-        for (std::size_t k = 0; k < n; ++k) {
-          double v;
-          if (!value(p.type, &v)) truncated(e, i);
-          if (k == 0) c->grid[i] = vertex_index(v, vertex_count, e, i);
-        }
-      }
-    }
+    for_each_index_list(e, [&](std::size_t i, const std::vector<double>& values) {
+      if (!values.empty()) c->grid[i] = vertex_index(values[0], vertex_count, e, i);
+    });
     c->grid_rows = h_.grid_rows;
     c->grid_cols = h_.grid_cols;
   }
