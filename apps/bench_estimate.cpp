@@ -1,7 +1,8 @@
 // Speed of `jointscan estimate`'s core: 320 poses, all 7 joint types fitted by SE(3) maximum
 // likelihood and selected by BIC (issue 3's target: under 50 ms), plus the coverage study of
 // the reported 1-sigma axis uncertainty.
-// Run: build/apps/bench_estimate                 (timings, Google Benchmark)
+// Run: build/apps/bench_estimate                 (timings, Google Benchmark; the figure is
+//                                                  BM_SelectJointType's wall time on an idle machine)
 //      build/apps/bench_estimate --coverage [N]  (fraction of N trials, default 1000, whose axis
 //                                                  error is within the reported 1-sigma; Gaussian
 //                                                  noise 1 deg / 1 mm, centers 200 mm, 80 poses, 90 deg)
@@ -25,14 +26,23 @@ jointscan::SimulatedJoint sequence(jointscan::JointType type, int samples, int s
   return jointscan::simulate_joint(s, rng);
 }
 
-void BM_SelectJointType(benchmark::State& state) {
+// The candidates are fitted on all cores, as `jointscan estimate` does (wall-clock time);
+// BM_SelectJointTypeOneThread fits them one after the other (its CPU time is the total work,
+// less sensitive to other load on the machine).
+void select_benchmark(benchmark::State& state, int threads) {
   const auto sim = sequence(static_cast<jointscan::JointType>(state.range(0)), static_cast<int>(state.range(1)), 1);
+  jointscan::JointSelectionOptions options;
+  options.threads = threads;
   for (auto _ : state) {
-    auto selection = jointscan::select_joint_type(sim.poses);
+    auto selection = jointscan::select_joint_type(sim.poses, options);
     benchmark::DoNotOptimize(selection);
   }
   state.SetLabel(jointscan::joint_type_name(static_cast<jointscan::JointType>(state.range(0))));
 }
+void BM_SelectJointType(benchmark::State& state) {
+  select_benchmark(state, jointscan::JointSelectionOptions{}.threads);
+}
+void BM_SelectJointTypeOneThread(benchmark::State& state) { select_benchmark(state, 1); }
 
 void BM_RevoluteMl(benchmark::State& state) {
   const auto sim = sequence(jointscan::JointType::revolute, static_cast<int>(state.range(0)), 1);
@@ -64,6 +74,10 @@ int coverage(int trials) {
 
 // Arguments: simulated joint type (enum order of joint_models.hpp), poses.
 BENCHMARK(BM_SelectJointType)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5, 6}, {320}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SelectJointTypeOneThread)
     ->ArgsProduct({{0, 1, 2, 3, 4, 5, 6}, {320}})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RevoluteMl)->Arg(80)->Arg(320)->Unit(benchmark::kMillisecond);

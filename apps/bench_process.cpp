@@ -26,7 +26,9 @@ std::string simulated_folder() {
   plan.reposition = true;
   plan.reposition_yaw_deg = 20.0;
   plan.seed = 3;
-  jointscan::sim::PinholeCamera camera;  // 640 x 480: ~30k points on the object
+  jointscan::sim::PinholeCamera camera;  // 480 x 360: ~30k points on the object (640 x 480: ~52k)
+  camera.width = 480;
+  camera.height = 360;
   const auto setup = jointscan::sim::default_sensor_setup(object, plan, camera);
   const auto session = jointscan::sim::simulate_session(object, setup, plan, true, true);
   jointscan::sim::SessionOutput out;

@@ -163,6 +163,7 @@ Eigen::Isometry3d run_pcl(Icp& icp, const CloudPtr& src, const CloudPtr& tgt,
 // ---------------------------------------------------------------------------- experiments
 
 struct Method {
+  explicit Method(std::string n) : name(std::move(n)) {}
   std::string name;
   std::vector<double> rot, trans, time;
   void add(const Errors& e, double t) {
@@ -320,43 +321,100 @@ void bench_identity(const Data& d) {
   }
 }
 
-// A third of the source (points beyond a plane across its longest extent) turned about a
-// hinge line in that plane; the base must still align and the moved points lose weight.
+// Turns the points of `cloud` beyond a plane across its longest extent, at the 1/3 or 2/3
+// quantile (`high_end`: the third at the high end), by `angle_deg` about a hinge line in that
+// plane. Returns which points moved.
+std::vector<bool> turn_a_third(PointCloud* cloud, double angle_deg, bool high_end) {
+  const Eigen::Vector3d c = centroid(cloud->points);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : cloud->points) cov += (p - c) * (p - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d cut_normal = (high_end ? 1.0 : -1.0) * eig.eigenvectors().col(2);
+  const Eigen::Vector3d hinge_dir = eig.eigenvectors().col(1);
+  std::vector<double> along;
+  for (const auto& p : cloud->points) along.push_back((p - c).dot(cut_normal));
+  std::vector<double> sorted = along;
+  const std::size_t k = 2 * sorted.size() / 3;
+  std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
+  const double cut = sorted[k];
+  const Eigen::Vector3d hinge_point = c + cut * cut_normal;
+  const Eigen::Matrix3d R = rotation_about(hinge_dir, angle_deg * M_PI / 180.0);
+  std::vector<bool> moved(cloud->size(), false);
+  for (std::size_t i = 0; i < cloud->size(); ++i)
+    if (along[i] > cut) {
+      cloud->points[i] = hinge_point + R * (cloud->points[i] - hinge_point);
+      moved[i] = true;
+    }
+  return moved;
+}
+
+// Source points within 3 target point spacings of the target at T: the overlap.
+std::vector<bool> overlapping(const PointCloud& source, const registration::PreparedTarget& target,
+                              const Eigen::Isometry3d& T) {
+  std::vector<Eigen::Vector3d> moved;
+  for (const auto& p : source.points) moved.push_back(T * p);
+  std::vector<int> index;
+  std::vector<double> d2;
+  target.nearest(moved, &index, &d2, 2);
+  const double limit = 3 * target.point_spacing();
+  std::vector<bool> on(source.size());
+  for (std::size_t i = 0; i < source.size(); ++i) on[i] = d2[i] <= limit * limit;
+  return on;
+}
+
+// Articulated cases with a truth independent of the registration:
+//  - same view: the even-indexed points of a scan, a third of them turned, onto the scan's
+//    odd-indexed points (disjoint samples of one surface): the truth is exactly the identity;
+//  - neighbouring views that overlap well (045->000, 000->315, 315->270; the pairwise ICP
+//    agrees with bun.conf to < 0.1 deg there): the truth is bun.conf. The turned third is
+//    the end of the source holding less of the overlap (else the pair alone cannot tell
+//    which part is the base).
+// From 5 deg / 5 mm perturbed starts: the base part's pose error and the share of the turned
+// points weighted below 0.5.
 void bench_articulated(const Data& d, int seeds) {
   std::printf("\n== articulated: a third of the source turned about a hinge, from 5 deg / 5 mm "
-              "perturbed starts, %d seeds\n", seeds);
+              "perturbed starts, %d seeds per case\n", seeds);
+  struct Case {
+    std::string source, target;
+    bool same_view;
+  };
+  const std::vector<Case> cases = {{"bun000.ply", "bun000.ply", true},
+                                   {"bun045.ply", "bun045.ply", true},
+                                   {"bun315.ply", "bun315.ply", true},
+                                   {"bun045.ply", "bun000.ply", false},
+                                   {"bun000.ply", "bun315.ply", false},
+                                   {"bun315.ply", "bun270.ply", false}};
   for (const double angle : {10.0, 20.0, 30.0, 40.0}) {
     std::vector<double> rot, trans, low_weight;
-    for (const Pair& pair : kPairs) {
-      PointCloud source = d.scans.at(pair.source);
-      const PointCloud& target = d.scans.at(pair.target);
-      const Eigen::Isometry3d T_ref = d.T_target_from_source(pair);
-      // Cut across the source's principal direction at the 2/3 quantile.
-      const Eigen::Vector3d c = centroid(source.points);
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (const auto& p : source.points) cov += (p - c) * (p - c).transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-      const Eigen::Vector3d cut_normal = eig.eigenvectors().col(2);
-      const Eigen::Vector3d hinge_dir = eig.eigenvectors().col(1);
-      std::vector<double> along;
-      for (const auto& p : source.points) along.push_back((p - c).dot(cut_normal));
-      std::vector<double> sorted = along;
-      std::nth_element(sorted.begin(), sorted.begin() + 2 * sorted.size() / 3, sorted.end());
-      const double cut = sorted[2 * sorted.size() / 3];
-      const Eigen::Vector3d hinge_point = c + cut * cut_normal;
-      const Eigen::Matrix3d R = rotation_about(hinge_dir, angle * M_PI / 180.0);
-      std::vector<bool> moved(source.size(), false);
-      for (std::size_t i = 0; i < source.size(); ++i)
-        if (along[i] > cut) {
-          source.points[i] = hinge_point + R * (source.points[i] - hinge_point);
-          moved[i] = true;
-        }
+    for (const Case& k : cases) {
+      PointCloud source, target;
+      Eigen::Isometry3d T_ref = Eigen::Isometry3d::Identity();
+      if (k.same_view) {
+        const PointCloud& scan = d.scans.at(k.source);
+        for (std::size_t i = 0; i < scan.size(); ++i)
+          (i % 2 ? target : source).points.push_back(scan.points[i]);
+      } else {
+        source = d.scans.at(k.source);
+        target = d.scans.at(k.target);
+        T_ref = d.T_target_from_source({k.source, k.target});
+      }
       const registration::PreparedTarget prepared(target);
-      const Eigen::Vector3d c_target = T_ref * c;
+      bool high_end = true;
+      if (!k.same_view) {  // turn the end with less of the overlap
+        const std::vector<bool> on = overlapping(source, prepared, T_ref);
+        PointCloud a = source, b = source;
+        const std::vector<bool> high = turn_a_third(&a, angle, true);
+        const std::vector<bool> low = turn_a_third(&b, angle, false);
+        std::size_t on_high = 0, on_low = 0;
+        for (std::size_t i = 0; i < on.size(); ++i) on_high += on[i] && high[i], on_low += on[i] && low[i];
+        high_end = on_high <= on_low;
+      }
+      const std::vector<bool> moved = turn_a_third(&source, angle, high_end);
+      const Eigen::Vector3d c_target = T_ref * centroid(source.points);
       for (int s = 0; s < seeds; ++s) {
         std::mt19937 rng(1000 * s + 17);
         const auto r = registration::register_robust(
-            source, prepared, perturbed(T_ref, c_target, 5.0, 0.005, rng));
+            source, prepared, perturbed(T_ref, c_target, 5.0, 0.005, rng), our_options);
         const Errors e = pose_error(r.T_target_from_source, T_ref);
         rot.push_back(e.rotation_deg);
         trans.push_back(e.translation);
@@ -364,11 +422,17 @@ void bench_articulated(const Data& d, int seeds) {
         for (std::size_t i = 0; i < source.size(); ++i)
           if (moved[i]) ++n_moved, n_low += r.weights[i] < 0.5;
         low_weight.push_back(static_cast<double>(n_low) / n_moved);
+        if (verbose)
+          std::printf("   %s -> %s%s seed %d: base rot %.4f deg, trans %.4f mm, turned points "
+                      "weighted < 0.5: %.1f%%\n",
+                      k.source.c_str(), k.target.c_str(), k.same_view ? " (same view)" : "", s,
+                      e.rotation_deg, e.translation * 1000, 100 * low_weight.back());
       }
     }
-    std::printf("  hinge %4.0f deg: base rot median %.4f max %.4f deg, trans median %.4f mm; "
-                "moved points weighted < 0.5: median %.1f%%, min %.1f%%\n",
-                angle, median(rot), max_of(rot), median(trans) * 1000, 100 * median(low_weight),
+    std::printf("  hinge %4.0f deg: base rot median %.4f max %.4f deg, trans median %.4f max "
+                "%.4f mm; turned points weighted < 0.5: median %.1f%%, min %.1f%%\n",
+                angle, median(rot), max_of(rot), median(trans) * 1000, max_of(trans) * 1000,
+                100 * median(low_weight),
                 100 * *std::min_element(low_weight.begin(), low_weight.end()));
   }
 }
@@ -388,11 +452,17 @@ void bench_ply() {
                                   std::pair{PlyEncoding::ascii, "ascii"}}) {
     const std::string path = tmp + "/bench_reg_speed.ply";
     write_ply(path, c, enc);
-    const auto t0 = Clock::now();
-    const PointCloud r = read_ply(path);
-    const double t = seconds_since(t0);
-    std::printf("  %-10s %zu vertices (xyz double, normals float): %.3f s = %.1f M vertices/s\n",
-                name, r.size(), t, r.size() / t / 1e6);
+    std::vector<double> times;  // 3 reads: the first also pays the heap's first growth
+    std::size_t n = 0;
+    for (int k = 0; k < 3; ++k) {
+      const auto t0 = Clock::now();
+      n = read_ply(path).size();
+      times.push_back(seconds_since(t0));
+    }
+    const double t = median(times);
+    std::printf("  %-10s %zu vertices (xyz double, normals float): median of 3 reads %.3f s = "
+                "%.1f M vertices/s (slowest %.1f M/s)\n",
+                name, n, t, n / t / 1e6, n / max_of(times) / 1e6);
     std::filesystem::remove(path);
   }
 }
@@ -437,6 +507,6 @@ int main(int argc, char** argv) {
   if (wanted("perturbed")) bench_perturbed(d, seeds, pcl, 0.0);
   if (wanted("outliers")) bench_perturbed(d, std::max(1, seeds / 2), false, 0.3);
   if (wanted("identity")) bench_identity(d);
-  if (wanted("articulated")) bench_articulated(d, std::max(1, seeds / 5));
+  if (wanted("articulated")) bench_articulated(d, std::max(1, seeds / 2));
   return 0;
 }

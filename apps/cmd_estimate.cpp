@@ -123,22 +123,32 @@ void apply_selection(nlohmann::json& j, const JointSelection& sel) {
                       {"axis_B_deg", u.axis_b_deg},
                       {"center_A", u.center_a},
                       {"center_B", u.center_b},
-                      {"rotation_noise_deg", sel.noise.rotation_rad * kRadToDeg},
-                      {"translation_noise", sel.noise.translation},
+                      {"rotation_noise_deg", w.noise.rotation_rad * kRadToDeg},
+                      {"translation_noise", w.noise.translation},
                       {"method",
                        "1-sigma from the covariance of the SE(3) maximum-likelihood fit (inverse "
                        "Fisher information, joint angles marginalised): RMS angle of each axis, RMS "
                        "perpendicular displacement of the axis at each center; zero for types "
                        "without an axis"}};
+  // Every candidate as scored at the shared noise (model_selection.hpp).
   nlohmann::json models = nlohmann::json::array();
-  for (const JointFit& c : sel.candidates)
+  for (std::size_t k = 0; k < sel.candidates.size(); ++k) {
+    const JointFit& c = sel.candidates[k];
     models.push_back({{"type", joint_type_name(c.type)},
                       {"score", c.bic},
                       {"score_kind", "BIC = sum_i min(s_i, 6 ln 6N) + k ln 6N (lower is better)"},
                       {"chi2", c.chi2},
                       {"num_parameters", c.num_parameters},
-                      {"num_outliers", c.num_outliers}});
+                      {"num_outliers", c.num_outliers},
+                      {"relative_misfit", std::isfinite(sel.relative_misfit[k]) ? nlohmann::json(sel.relative_misfit[k])
+                                                                                : nlohmann::json()}});
+  }
   j["models"] = models;
+  j["selection"] = {{"lowest_score", joint_type_name(sel.candidates[sel.bic_winner].type)},
+                    {"rule",
+                     "lowest BIC, unless its extra freedoms are not significant at 3 sigma against a "
+                     "nested type, or a type with fewer parameters leaves a misfit (relative_misfit) "
+                     "of at most 5% of the motion"}};
 }
 
 void print_text(const nlohmann::json& j, const std::string& path) {
@@ -163,6 +173,10 @@ void print_text(const nlohmann::json& j, const std::string& path) {
   std::printf("  candidates (BIC, lower is better):");
   for (const auto& m : j["models"]) std::printf(" %s %.1f", m["type"].get<std::string>().c_str(), m["score"].get<double>());
   std::printf("\n");
+  const std::string lowest = j["selection"]["lowest_score"];
+  if (lowest != j["type"])
+    std::printf("  selected %s over the lowest score (%s): %s\n", j["type"].get<std::string>().c_str(), lowest.c_str(),
+                j["selection"]["rule"].get<std::string>().c_str());
 }
 
 }  // namespace
@@ -221,7 +235,7 @@ int run_estimate(int argc, char** argv) {
   else if (rot_noise_deg != 0 || trans_noise != 0)
     throw UsageError("--rot-noise-deg and --trans-noise go together, both > 0");
   JointSelection selection = select_joint_type(file.poses, selection_options);
-  JointFit& best = selection.candidates[selection.winner];
+  JointFit& best = selection.selected;
   if (options.reference_point_b && has_center(best.type) && best.type != JointType::spherical) {
     const double slide = best.axis_b.dot(*options.reference_point_b - best.center_b);
     best.center_a += slide * best.axis_a;

@@ -1,8 +1,8 @@
 // jointscan register SOURCE.ply TARGET.ply: rigid alignment of two scans (SPEC.md).
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
-#include <optional>
 #include <sstream>
 #include <string>
 
@@ -76,9 +76,14 @@ PointCloud read_scan(const std::string& path) {
 }
 
 // With --coarse auto and an --init guess, the global alignment runs only when the ICP from
-// the guess leaves less than this fraction of the source on the target surface. Correct
+// the guess does not converge or leaves less than this fraction of the source on the target
+// surface. Correct
 // alignments of the bunny's turntable neighbours (45 degrees apart) keep 0.36-0.83.
 constexpr double kAcceptedInlierFraction = 0.3;
+
+// ICP iterations a competing start gets before the best is chosen (the right one of the
+// bunny pairs converges in 10-25).
+constexpr int kScreeningIterations = 30;
 
 }  // namespace
 
@@ -97,8 +102,9 @@ int run_register(int argc, char** argv) {
               &init_path);
   args.option("--coarse", "auto|on|off",
               "global FPFH+RANSAC alignment first: on, off, or auto (default) = also try it "
-              "when there is no --init or the ICP from --init leaves under 30% of SOURCE on "
-              "TARGET, and keep the result with more SOURCE points on TARGET",
+              "when there is no --init, or the ICP from --init does not converge or leaves "
+              "under 30% of SOURCE on TARGET, and keep the result with most SOURCE points on "
+              "TARGET",
               &coarse);
   args.option("--kernel", "NAME", "robust kernel: cauchy (default), huber, tukey, welsch",
               &kernel);
@@ -136,27 +142,59 @@ int run_register(int argc, char** argv) {
   target_options.threads = options.threads;
   const registration::PreparedTarget target(target_cloud, target_options);
 
-  auto from_global = [&]() -> std::optional<RegistrationResult> {
+  // Poses to choose from: the ICP from --init and/or the ICP from each distinct global pose.
+  // Starts that only compete (the global candidates, and the identity when there is no
+  // --init) are screened with a short ICP; only the winner then runs to convergence.
+  registration::RegistrationOptions screening = options;
+  screening.max_iterations = std::min(options.max_iterations, kScreeningIterations);
+  std::vector<RegistrationResult> results;
+  std::vector<bool> screened;
+  auto add = [&](const Eigen::Isometry3d& start, bool screen) {
+    results.push_back(registration::register_robust(source, target, start,
+                                                    screen ? screening : options));
+    screened.push_back(screen);
+  };
+  auto add_global = [&] {
     registration::GlobalAlignmentOptions global_options;
     global_options.threads = options.threads;
     const auto global = registration::align_globally(source, target_cloud, global_options);
-    if (!global.found) {
+    if (!global.found)
       std::cerr << "jointscan register: warning: the global alignment found no pose\n";
-      return std::nullopt;
-    }
-    return registration::register_robust(source, target, global.T_target_from_source, options);
+    for (const Eigen::Isometry3d& start : global.candidates) add(start, true);
+    return global.found;
   };
-  RegistrationResult result;
   if (coarse == "on") {
-    auto r = from_global();
-    result = r ? *r : registration::register_robust(source, target, T_init, options);
+    if (!add_global()) add(T_init, false);
+  } else if (coarse == "auto" && init_path.empty()) {
+    add(T_init, true);
+    add_global();
   } else {
-    result = registration::register_robust(source, target, T_init, options);
+    add(T_init, false);
+    const RegistrationResult& from_init = results.front();
     if (coarse == "auto" &&
-        (init_path.empty() || result.inlier_fraction < kAcceptedInlierFraction)) {
-      const auto r = from_global();
-      if (r && r->inlier_fraction > result.inlier_fraction) result = *r;
-    }
+        (!from_init.converged || from_init.inlier_fraction < kAcceptedInlierFraction))
+      add_global();
+  }
+  // The winner leaves most of SOURCE on TARGET, judged at one scale for all: the smallest
+  // final sigma among them (a wrong pose's ICP stops at a larger sigma, and its own inlier
+  // fraction, 3 of its sigmas wide, would flatter it).
+  double sigma = results.front().sigma;
+  for (const auto& r : results) sigma = std::min(sigma, r.sigma);
+  auto on_target = [&](const RegistrationResult& r) {
+    return std::count_if(r.residuals.begin(), r.residuals.end(),
+                         [&](double d) { return std::abs(d) < 3.0 * sigma; });
+  };
+  const std::size_t best = static_cast<std::size_t>(
+      std::max_element(results.begin(), results.end(),
+                       [&](const auto& a, const auto& b) { return on_target(a) < on_target(b); }) -
+      results.begin());
+  RegistrationResult result = results[best];
+  if (screened[best] && !result.converged && screening.max_iterations < options.max_iterations) {
+    registration::RegistrationOptions rest = options;
+    rest.max_iterations = options.max_iterations - result.iterations;
+    const int done = result.iterations;
+    result = registration::register_robust(source, target, result.T_target_from_source, rest);
+    result.iterations += done;
   }
 
   const Eigen::Matrix4d M = result.T_target_from_source.matrix();

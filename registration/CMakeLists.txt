@@ -1,5 +1,6 @@
-# Rigid alignment of scans: robust M-estimator ICP (FLANN k-d trees, std::thread blocks) and
-# global pre-alignment (PCL FPFH + RANSAC, instantiated in src/global_alignment.cpp only).
+# Rigid alignment of scans: robust M-estimator ICP and global pre-alignment (FPFH + RANSAC),
+# both on FLANN k-d trees and std::thread blocks. No PCL: its shared libraries (pcl_features
+# alone carries > 100k symbol relocations) would cost every `jointscan` start ~50 ms.
 add_library(jointscan_registration
   src/robust_kernel.cpp
   src/local_geometry.cpp
@@ -8,7 +9,6 @@ add_library(jointscan_registration
   src/global_alignment.cpp
 )
 target_include_directories(jointscan_registration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_include_directories(jointscan_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_registration
   PUBLIC jointscan_io Eigen3::Eigen
-  PRIVATE ${PCL_LIBRARIES} FLANN::FLANN Threads::Threads)
+  PRIVATE FLANN::FLANN Threads::Threads)

@@ -14,9 +14,10 @@ TEST(JointTypes, ParameterCountsFollowTheNesting) {
   const int n = 40;
   for (JointType outer : kAllJointTypes)
     for (JointType inner : kAllJointTypes)
-      if (outer != inner && joint_type_contains(outer, inner))
+      if (outer != inner && joint_type_contains(outer, inner)) {
         EXPECT_GT(joint_parameter_count(outer, n), joint_parameter_count(inner, n))
             << joint_type_name(outer) << " > " << joint_type_name(inner);
+      }
   JointType t;
   EXPECT_TRUE(parse_joint_type("helical", &t));
   EXPECT_EQ(t, JointType::helical);
@@ -59,8 +60,53 @@ TEST(JointTypes, FittedParametersMatchTheTruth) {
       EXPECT_LT(line_angle_deg(f.axis_a, sim.frame.axis_a), 2.0) << joint_type_name(type);
       EXPECT_LT(line_angle_deg(f.axis_b, sim.frame.axis_b), 2.0) << joint_type_name(type);
     }
-    if (type == JointType::helical) EXPECT_NEAR(std::abs(f.pitch), s.travel / (s.range_deg * M_PI / 180), 2.0);
+    if (type == JointType::helical) {
+      EXPECT_NEAR(std::abs(f.pitch), s.travel / (s.range_deg * M_PI / 180), 2.0);
+    }
   }
+}
+
+// A drawer that tilts as it is pulled out: a revolute motion turning by 1.5 degrees about an
+// axis up to 20 m from A's origin moves it by up to 0.5 m on an arc that leaves a straight line
+// by 0.3% of its length. The rotation is far above the noise, so BIC prefers a rotating type, but a
+// prismatic joint explains the motion to a negligible misfit (model_selection.hpp) and wins;
+// the same joint turning by 30 degrees stays revolute.
+TEST(JointTypes, NegligibleRotationIsPrismaticNotRevolute) {
+  for (const double range_deg : {1.5, 30.0}) {
+    std::mt19937_64 rng(7);
+    JointSimulation s;
+    s.type = JointType::revolute;
+    s.samples = 100;
+    s.range_deg = range_deg;
+    s.center_offset = 20000;  // mm
+    s.gaussian = NoiseLevel{0.1 * M_PI / 180, 0.5};
+    const SimulatedJoint sim = simulate_joint(s, rng);
+    const JointSelection sel = select_joint_type(sim.poses);
+    const int prismatic = 1;
+    ASSERT_EQ(sel.candidates[prismatic].type, JointType::prismatic);
+    if (range_deg < 5) {
+      EXPECT_NE(sel.candidates[sel.bic_winner].type, JointType::prismatic);
+      EXPECT_LE(sel.relative_misfit[prismatic], kNegligibleMisfit);
+      EXPECT_EQ(sel.best().type, JointType::prismatic);
+    } else {
+      EXPECT_GT(sel.relative_misfit[prismatic], kNegligibleMisfit);
+      EXPECT_EQ(sel.best().type, JointType::revolute);
+    }
+  }
+}
+
+// A rotation about A's own origin leaves the origin (nearly) in place: the motion's size L is
+// at the noise level, and the negligible-misfit rule must still see the rotation a rigid joint
+// leaves unexplained (its misfit counts rotation at the lever L, relative to L).
+TEST(JointTypes, RotationAboutTheOriginStaysRevolute) {
+  std::mt19937_64 rng(3);
+  JointSimulation s;
+  s.type = JointType::revolute;
+  s.samples = 30;
+  s.center_offset = 0;
+  s.gaussian = NoiseLevel{1e-7, 1e-7};
+  const JointSelection sel = select_joint_type(simulate_joint(s, rng).poses);
+  EXPECT_EQ(sel.best().type, JointType::revolute);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // and one real bunny pair against its reference alignment.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -258,13 +260,73 @@ TEST(RobustIcpBunny, PerturbedReferenceConvergesToIt) {
   }
 }
 
-TEST(GlobalAlignmentBunny, FromTheIdentityWithRefinement) {
+// The global alignment from the identity (34 degrees off) and the robust ICP from its best
+// pose, with the scans in metres and in millimetres: the same defaults, the same answer.
+TEST(GlobalAlignmentBunny, FromTheIdentityInMetresAndMillimetres) {
   BunnyPair b;
   if (!load_bunny_pair(&b)) GTEST_SKIP() << "shared data absent";
-  const GlobalAlignmentResult g = align_globally(b.source, b.target);
-  ASSERT_TRUE(g.found);
-  const RegistrationResult r = register_robust(b.source, b.target, g.T_target_from_source);
-  EXPECT_LT(rotation_error_deg(r.T_target_from_source, b.T_ref), 0.5);
+  for (const double unit : {1.0, 1000.0}) {
+    PointCloud source = b.source, target = b.target;
+    for (auto& p : source.points) p *= unit;
+    for (auto& p : target.points) p *= unit;
+    const GlobalAlignmentResult g = align_globally(source, target);
+    ASSERT_TRUE(g.found) << "unit " << unit;
+    ASSERT_EQ(g.candidates.size(), g.candidate_inlier_fractions.size());
+    EXPECT_TRUE(std::is_sorted(g.candidate_inlier_fractions.rbegin(),
+                               g.candidate_inlier_fractions.rend()));
+    EXPECT_LT(rotation_error_deg(g.T_target_from_source, b.T_ref), 10.0) << "unit " << unit;
+    const RegistrationResult r = register_robust(source, target, g.T_target_from_source);
+    EXPECT_LT(rotation_error_deg(r.T_target_from_source, b.T_ref), 0.3) << "unit " << unit;
+    EXPECT_LT((r.T_target_from_source.translation() - unit * b.T_ref.translation()).norm(),
+              0.001 * unit);
+  }
+}
+
+// Articulated, on a real scan with an exact truth: the even-indexed points of bun000 with a
+// third of them (beyond a cut across the longest extent) turned about a hinge in the cut,
+// registered onto the odd-indexed points (disjoint samples of the same surface, so the truth
+// is the identity) from a 5 degree / 5 mm start: the base stays within 0.2 degree, and at
+// least 90% of the turned points end up weighted below 0.5.
+TEST(RobustIcpBunny, TurnedThirdIsDownWeightedAndTheBaseHolds) {
+  const std::string dir = test::shared_data("stanford-bunny");
+  if (dir.empty()) GTEST_SKIP() << "shared data absent";
+  const PointCloud scan = read_ply(dir + "/bun000.ply");
+  PointCloud base_source, target;
+  for (std::size_t i = 0; i < scan.size(); ++i)
+    (i % 2 ? target : base_source).points.push_back(scan.points[i]);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : base_source.points) c += p;
+  c /= static_cast<double>(base_source.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : base_source.points) cov += (p - c) * (p - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d longest = eig.eigenvectors().col(2), hinge_dir = eig.eigenvectors().col(1);
+  std::vector<double> along;
+  for (const auto& p : base_source.points) along.push_back((p - c).dot(longest));
+  std::vector<double> sorted = along;
+  std::nth_element(sorted.begin(), sorted.begin() + 2 * sorted.size() / 3, sorted.end());
+  const double cut = sorted[2 * sorted.size() / 3];
+  const PreparedTarget prepared(target);
+  for (const double hinge_deg : {10.0, 40.0}) {
+    PointCloud source = base_source;
+    const Eigen::Matrix3d R = rotation_about(hinge_dir, hinge_deg * kDeg);
+    const Eigen::Vector3d hinge_point = c + cut * longest;
+    std::vector<bool> turned(source.size());
+    for (std::size_t i = 0; i < source.size(); ++i)
+      if ((turned[i] = along[i] > cut))
+        source.points[i] = hinge_point + R * (source.points[i] - hinge_point);
+    // 5 degrees about an axis through the centroid, then 5 mm.
+    Eigen::Isometry3d T0 = pose({1, -2, 1}, 5.0, Eigen::Vector3d::Zero());
+    T0.translation() = c - T0.linear() * c + 0.005 * Eigen::Vector3d(2, 1, -2).normalized();
+    const RegistrationResult r = register_robust(source, prepared, T0);
+    EXPECT_LT(rotation_error_deg(r.T_target_from_source, Eigen::Isometry3d::Identity()), 0.2)
+        << "hinge " << hinge_deg;
+    EXPECT_LT(r.T_target_from_source.translation().norm(), 0.0003) << "hinge " << hinge_deg;
+    std::size_t n_turned = 0, low = 0;
+    for (std::size_t i = 0; i < source.size(); ++i)
+      if (turned[i]) ++n_turned, low += r.weights[i] < 0.5;
+    EXPECT_GE(low, 0.9 * n_turned) << "hinge " << hinge_deg;
+  }
 }
 
 }  // namespace

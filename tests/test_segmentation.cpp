@@ -123,7 +123,7 @@ TEST(MotionSegmenter, LabelsSimulatedScansFromTheBaseAlignmentAndFromPartPoses) 
   ASSERT_EQ(first.size(), s.session.scans.size());
   const double first_accuracy = label_accuracy(s.session, first);
   EXPECT_GE(first_accuracy, 0.80);  // the first pass only seeds the part tracking
-  const auto refined = segmenter.label_from_part_poses(s.T_ref_from_base, s.T_ref_from_moving, first);
+  const auto refined = segmenter.label_from_part_poses(s.T_ref_from_base, s.T_ref_from_moving);
   const double refined_accuracy = label_accuracy(s.session, refined);
   EXPECT_GE(refined_accuracy, 0.97);
   std::cout << "label accuracy: base alignment " << first_accuracy << ", part poses "

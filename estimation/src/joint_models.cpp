@@ -6,7 +6,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-#include <array>
+#include <functional>
 #include <memory>
 #include <random>
 
@@ -72,9 +72,9 @@ class Model {
   virtual void residual(int i, double* rot2, double* trans2) const = 0;
   // Fills the type's parameters (and per-pose joint variables) of `fit`.
   virtual void export_to(JointFit* fit, const std::vector<bool>& active) const = 0;
-  // Information at the optimum for the active poses (false: closed-form model, none).
-  virtual bool information(const NoiseLevel& noise, const std::vector<bool>& active,
-                           Information* info) const {
+  // Information at the optimum for the active poses (false: closed-form model, none). Re-sets
+  // the anchor of the parameterisation to the current model (which does not change it).
+  virtual bool information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) {
     return false;
   }
   // Revolute family: 1-sigma from `info` (information() at the optimum; others: zeros).
@@ -82,13 +82,34 @@ class Model {
                            JointFit* fit) const {}
 };
 
+// Every cost here is chi^2 / 2 of whitened residuals, so an absolute tolerance has a fixed
+// meaning: an iteration that lowers chi^2 by less than 0.01 ends the solve. That moves the
+// parameters by a small fraction of their standard error and BIC (penalty ln 6N per parameter)
+// by nothing; Ceres's relative tolerances would instead keep a fit of hundreds of poses
+// crawling along a direction the data hardly determine (the spherical center of a revolute
+// motion, the axis of a motionless one).
+class Chi2Tolerance final : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    constexpr double kCostTolerance = 0.005;  // chi^2 / 2
+    const bool converged =
+        summary.iteration > 0 && summary.step_is_successful && summary.cost_change < kCostTolerance;
+    return converged ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
+  }
+};
+
 ceres::Solver::Options solver_options() {
+  static Chi2Tolerance chi2_tolerance;  // stateless
   ceres::Solver::Options o;
-  o.linear_solver_type = ceres::DENSE_SCHUR;
+  // Sparse Cholesky of the arrow-shaped normal equations (per-pose joint variables, a few
+  // globals): 12-18% less work than Ceres's generic (unspecialised) dense Schur elimination for
+  // these block sizes.
+  o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   o.max_num_iterations = 20;
   o.function_tolerance = 1e-9;
   o.gradient_tolerance = 1e-12;
   o.parameter_tolerance = 1e-10;
+  o.callbacks.push_back(&chi2_tolerance);
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
   return o;
@@ -96,66 +117,76 @@ ceres::Solver::Options solver_options() {
 
 double cauchy_scale(JointType type) { return outlier_threshold(type); }
 
-// Gauss-Newton information of a problem with one residual block per pose (rows_per_block rows:
-// 3 rotation rows, then translation rows), each depending on the shared globals (the first
-// num_global Jacobian columns) and on its own joint variables (latent_size columns per block,
-// in block order).
+// Gauss-Newton information of a fit with one residual block per pose (3 rotation rows, then
+// the translation rows), each depending on the shared globals and on the pose's own joint
+// variables.
 struct Information {
   Eigen::MatrixXd covariance;  // of the globals: inverse of the Schur complement
   double hat_rotation = 0;     // trace of the hat matrix J (J^T J)^-1 J^T over rotation rows
   double hat_translation = 0;  // ... over translation rows
 };
 
-Information schur_information(const ceres::CRSMatrix& J, int num_global, int latent_size,
-                              int rows_per_block) {
-  const int blocks = J.num_rows / rows_per_block;
-  std::vector<Eigen::MatrixXd> Jg(blocks), Jl(blocks);
+// One pose's whitened Jacobian: the free (tangent) columns of the globals and of its joint
+// variables.
+struct PoseJacobian {
+  Eigen::MatrixXd global, latent;
+};
+
+// Evaluates `cost` at `blocks` (the globals' blocks, then the pose's joint-variable block) and
+// keeps the columns `global_columns` (indices into the globals' blocks laid end to end) and
+// `latent_columns` (into the last block): the others are held fixed by the model.
+PoseJacobian pose_jacobian(const ceres::CostFunction& cost, const std::vector<const double*>& blocks,
+                           const std::vector<int>& global_columns, const std::vector<int>& latent_columns) {
+  const int rows = cost.num_residuals();
+  const std::vector<int32_t>& sizes = cost.parameter_block_sizes();
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::vector<RowMajor> J(sizes.size());
+  std::vector<double*> jacobians(sizes.size());
+  for (std::size_t b = 0; b < sizes.size(); ++b) {
+    J[b].resize(rows, sizes[b]);
+    jacobians[b] = J[b].data();
+  }
+  std::vector<double> residuals(rows);
+  cost.Evaluate(blocks.data(), residuals.data(), jacobians.data());
+  Eigen::MatrixXd globals(rows, 0);
+  for (std::size_t b = 0; b + 1 < sizes.size(); ++b) {
+    globals.conservativeResize(rows, globals.cols() + sizes[b]);
+    globals.rightCols(sizes[b]) = J[b];
+  }
+  PoseJacobian out{Eigen::MatrixXd(rows, global_columns.size()), Eigen::MatrixXd(rows, latent_columns.size())};
+  for (std::size_t c = 0; c < global_columns.size(); ++c) out.global.col(c) = globals.col(global_columns[c]);
+  for (std::size_t c = 0; c < latent_columns.size(); ++c) out.latent.col(c) = J.back().col(latent_columns[c]);
+  return out;
+}
+
+// The information of the active poses (at least 3; else false), the joint variables of each
+// eliminated by the Schur complement: Jg_i - P_i Jg_i with P_i = Jl_i (Jl_i^T Jl_i)^+ Jl_i^T.
+bool schur_information(const std::vector<bool>& active, const std::function<PoseJacobian(int)>& pose,
+                       Information* info) {
+  std::vector<PoseJacobian> J;
+  for (std::size_t i = 0; i < active.size(); ++i)
+    if (active[i]) J.push_back(pose(static_cast<int>(i)));
+  if (J.size() < 3) return false;
+  const int num_global = static_cast<int>(J[0].global.cols());
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(num_global, num_global);
-  for (int b = 0; b < blocks; ++b) {
-    Jg[b] = Eigen::MatrixXd::Zero(rows_per_block, num_global);
-    Jl[b] = Eigen::MatrixXd::Zero(rows_per_block, latent_size);
-    for (int r = 0; r < rows_per_block; ++r) {
-      const int row = rows_per_block * b + r;
-      for (int k = J.rows[row]; k < J.rows[row + 1]; ++k) {
-        const int c = J.cols[k];
-        if (c < num_global) Jg[b](r, c) = J.values[k];
-        else Jl[b](r, c - num_global - latent_size * b) = J.values[k];
-      }
-    }
-    // Globals with this pose's joint variables projected out: Jg - Jl Hll^-1 Hlg.
-    const Eigen::MatrixXd Hll_inv = (Jl[b].transpose() * Jl[b]).completeOrthogonalDecomposition().pseudoInverse();
-    const Eigen::MatrixXd P = Jl[b] * Hll_inv * Jl[b].transpose();
-    Jg[b] -= P * Jg[b];
-    S += Jg[b].transpose() * Jg[b];
-    Jl[b] = P;  // keep the latent projection for the hat matrix below
+  for (PoseJacobian& b : J) {
+    const Eigen::MatrixXd Hll = b.latent.transpose() * b.latent;
+    const Eigen::MatrixXd Hll_inv = Hll.completeOrthogonalDecomposition().pseudoInverse();
+    const Eigen::MatrixXd P = b.latent * Hll_inv * b.latent.transpose();
+    b.global -= P * b.global;
+    S += b.global.transpose() * b.global;
+    b.latent = P;  // keep the latent projection for the hat matrix below
   }
-  Information info;
-  info.covariance = S.completeOrthogonalDecomposition().pseudoInverse();
-  // Hat block of pose b: P_b + Jg_b C Jg_b^T (orthogonal split of the column space).
-  for (int b = 0; b < blocks; ++b) {
-    const Eigen::MatrixXd H = Jl[b] + Jg[b] * info.covariance * Jg[b].transpose();
-    info.hat_rotation += H.topLeftCorner(3, 3).trace();
-    info.hat_translation += H.bottomRightCorner(rows_per_block - 3, rows_per_block - 3).trace();
+  info->covariance = S.completeOrthogonalDecomposition().pseudoInverse();
+  info->hat_rotation = info->hat_translation = 0;
+  // Hat block of pose i: P_i + Jg_i C Jg_i^T (orthogonal split of the column space).
+  for (const PoseJacobian& b : J) {
+    const Eigen::MatrixXd H = b.latent + b.global * info->covariance * b.global.transpose();
+    const int rows = static_cast<int>(H.rows());
+    info->hat_rotation += H.topLeftCorner(3, 3).trace();
+    info->hat_translation += H.bottomRightCorner(rows - 3, rows - 3).trace();
   }
-  return info;
-}
-
-// Evaluates the Jacobian of `problem` in the column order `globals`, then `latents`.
-ceres::CRSMatrix jacobian(ceres::Problem* problem, const std::vector<double*>& globals,
-                          const std::vector<double*>& latents) {
-  ceres::Problem::EvaluateOptions eval;
-  eval.parameter_blocks = globals;
-  eval.parameter_blocks.insert(eval.parameter_blocks.end(), latents.begin(), latents.end());
-  problem->GetResidualBlocks(&eval.residual_blocks);
-  ceres::CRSMatrix crs;
-  problem->Evaluate(eval, nullptr, nullptr, nullptr, &crs);
-  return crs;
-}
-
-int tangent_size(const ceres::Problem& problem, const std::vector<double*>& blocks) {
-  int size = 0;
-  for (double* p : blocks) size += problem.ParameterBlockTangentSize(p);
-  return size;
+  return true;
 }
 
 // --- rigid and prismatic: closed forms (rotation and translation decouple) -------------------
@@ -293,26 +324,35 @@ struct AxisRotation {
 };
 
 // Revolute / helical / cylindrical residual: t = cb - R ca + (h theta + d) lb.
-// Parameter blocks: p (2), q (2), ca offset (2), cb offset (3), pitch h (1), (theta, d) (2).
-class AxisCost final : public ceres::SizedCostFunction<6, 2, 2, 2, 3, 1, 2> {
+// Parameter blocks: the globals g (10: p (2), q (2), ca offset (2), cb offset (3), pitch h (1);
+// one block, so that the Schur elimination has a single block per row to update) and the
+// pose's (theta, d) (2).
+constexpr int kP = 0, kQ = 2, kCa = 4, kCb = 6, kPitch = 9, kNumAxisGlobals = 10;
+class AxisCost final : public ceres::SizedCostFunction<6, kNumAxisGlobals, 2> {
  public:
   AxisCost(const RigidPose& obs, const AxisFrame* frame, const NoiseLevel* noise)
       : obs_(obs), frame_(frame), noise_(noise) {}
 
-  static void model_pose(const AxisFrame& f, double const* const* x, Eigen::Matrix3d* R, Eigen::Vector3d* t) {
-    const AxisRotation rot(f, x[0], x[1], x[5][0]);
-    const Eigen::Vector3d ca = f.ca0 + f.E * Eigen::Vector2d(x[2][0], x[2][1]);
-    const Eigen::Vector3d cb = f.cb0 + f.F * Eigen::Vector3d(x[3][0], x[3][1], x[3][2]);
+  static void model_pose(const AxisFrame& f, const double* g, const double* latent, Eigen::Matrix3d* R,
+                         Eigen::Vector3d* t) {
+    const AxisRotation rot(f, g + kP, g + kQ, latent[0]);
     *R = rot.R;
-    *t = cb - rot.R * ca + (x[4][0] * x[5][0] + x[5][1]) * rot.lb;
+    *t = center_b(f, g) - rot.R * center_a(f, g) + (g[kPitch] * latent[0] + latent[1]) * rot.lb;
+  }
+  static Eigen::Vector3d center_a(const AxisFrame& f, const double* g) {
+    return f.ca0 + f.E * Eigen::Vector2d(g[kCa], g[kCa + 1]);
+  }
+  static Eigen::Vector3d center_b(const AxisFrame& f, const double* g) {
+    return f.cb0 + f.F * Eigen::Vector3d(g[kCb], g[kCb + 1], g[kCb + 2]);
   }
 
   bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
     const AxisFrame& f = *frame_;
-    const double theta = x[5][0], h = x[4][0], s = h * theta + x[5][1];
-    const AxisRotation rot(f, x[0], x[1], theta);
-    const Eigen::Vector3d ca = f.ca0 + f.E * Eigen::Vector2d(x[2][0], x[2][1]);
-    const Eigen::Vector3d cb = f.cb0 + f.F * Eigen::Vector3d(x[3][0], x[3][1], x[3][2]);
+    const double* g = x[0];
+    const double theta = x[1][0], h = g[kPitch], s = h * theta + x[1][1];
+    const AxisRotation rot(f, g + kP, g + kQ, theta);
+    const Eigen::Vector3d ca = center_a(f, g);
+    const Eigen::Vector3d cb = center_b(f, g);
     const Eigen::Vector3d t = cb - rot.R * ca + s * rot.lb;
     const Eigen::Vector3d w = so3_log(obs_.R * rot.R.transpose());
     Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
@@ -332,30 +372,17 @@ class AxisCost final : public ceres::SizedCostFunction<6, 2, 2, 2, 3, 1, 2> {
       return c;
     };
     if (jacobians[0]) {
-      Eigen::Map<J6> J(jacobians[0], 6, 2);
-      for (int k = 0; k < 2; ++k) J.col(k) = rotation_column(k, rot.dlb.col(k));
+      Eigen::Map<J6> J(jacobians[0], 6, kNumAxisGlobals);
+      for (int k = 0; k < 4; ++k) J.col(kP + k) = rotation_column(k, rot.dlb.col(k));
+      J.block<3, 2>(0, kCa).setZero();
+      J.block<3, 2>(3, kCa) = -it * rot.R * f.E;
+      J.block<3, 3>(0, kCb).setZero();
+      J.block<3, 3>(3, kCb) = it * f.F;
+      J.block<3, 1>(0, kPitch).setZero();
+      J.block<3, 1>(3, kPitch) = it * theta * rot.lb;
     }
     if (jacobians[1]) {
       Eigen::Map<J6> J(jacobians[1], 6, 2);
-      for (int k = 0; k < 2; ++k) J.col(k) = rotation_column(2 + k, rot.dlb.col(2 + k));
-    }
-    if (jacobians[2]) {
-      Eigen::Map<J6> J(jacobians[2], 6, 2);
-      J.topRows<3>().setZero();
-      J.bottomRows<3>() = -it * rot.R * f.E;
-    }
-    if (jacobians[3]) {
-      Eigen::Map<J6> J(jacobians[3], 6, 3);
-      J.topRows<3>().setZero();
-      J.bottomRows<3>() = it * f.F;
-    }
-    if (jacobians[4]) {
-      Eigen::Map<J6> J(jacobians[4], 6, 1);
-      J.topRows<3>().setZero();
-      J.bottomRows<3>() = it * theta * rot.lb;
-    }
-    if (jacobians[5]) {
-      Eigen::Map<J6> J(jacobians[5], 6, 2);
       J.col(0) = rotation_column(4, Eigen::Vector3d::Zero());
       J.col(0).tail<3>() += it * h * rot.lb;
       J.col(1).head<3>().setZero();
@@ -409,7 +436,7 @@ class AxisModel final : public Model {
     const Eigen::Matrix3d G = start_rotations(poses, start.axis_a, start.axis_b, active, &Rm, &theta);
     Eigen::Vector3d cb = start.center_b;
     for (int i = 0; i < n; ++i) latent_[2 * i] = theta[i];
-    pitch_ = pitch;
+    g_[kPitch] = pitch;
     // Along-axis translation left by the revolute part: u_i = lb . (t_i - cb + R_i ca).
     std::vector<double> along(n);
     for (int i = 0; i < n; ++i) along[i] = start.axis_b.dot(poses[i].t - cb + Rm[i] * start.center_a);
@@ -421,8 +448,8 @@ class AxisModel final : public Model {
         st += theta[i], su += along[i], stt += theta[i] * theta[i], stu += theta[i] * along[i], m += 1;
       }
       const double det = m * stt - st * st;
-      pitch_ = det > 1e-12 * m * m ? (m * stu - st * su) / det : 0.0;
-      cb += ((su - pitch_ * st) / std::max(m, 1.0)) * start.axis_b;
+      g_[kPitch] = det > 1e-12 * m * m ? (m * stu - st * su) / det : 0.0;
+      cb += ((su - g_[kPitch] * st) / std::max(m, 1.0)) * start.axis_b;
     }
     if (type == JointType::cylindrical)
       for (int i = 0; i < n; ++i) latent_[2 * i + 1] = along[i];
@@ -447,7 +474,7 @@ class AxisModel final : public Model {
   void residual(int i, double* rot2, double* trans2) const override {
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
-    AxisCost::model_pose(frame_, params(i).data(), &R, &t);
+    AxisCost::model_pose(frame_, g_, &latent_[2 * i], &R, &t);
     *rot2 = so3_log(poses_[i].R * R.transpose()).squaredNorm();
     *trans2 = (poses_[i].t - t).squaredNorm();
   }
@@ -458,40 +485,33 @@ class AxisModel final : public Model {
     const double s = center_shift(active);
     fit->center_a = ca() + s * la();
     fit->center_b = cb() + s * lb();
-    fit->pitch = type_ == JointType::helical ? pitch_ : 0.0;
+    fit->pitch = type_ == JointType::helical ? g_[kPitch] : 0.0;
     const int n = static_cast<int>(poses_.size());
     fit->angles_rad.resize(n);
     if (type_ != JointType::revolute) fit->displacements.resize(n);
     for (int i = 0; i < n; ++i) {
       // Relative to pose 0, in (-pi, pi].
       fit->angles_rad[i] = std::remainder(latent_[2 * i] - latent_[0], 2 * M_PI);
-      if (type_ == JointType::helical) fit->displacements[i] = pitch_ * latent_[2 * i];
+      if (type_ == JointType::helical) fit->displacements[i] = g_[kPitch] * latent_[2 * i];
       if (type_ == JointType::cylindrical) fit->displacements[i] = latent_[2 * i + 1];
     }
   }
 
-  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
-                   Information* info) const override;
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) override;
   void uncertainty(const Information& info, const std::vector<bool>& active,
                    JointFit* fit) const override;
 
  private:
-  Eigen::Vector3d la() const { return frame_.la(p_); }
-  Eigen::Matrix3d Q() const { return frame_.Q(q_); }
+  Eigen::Vector3d la() const { return frame_.la(g_ + kP); }
+  Eigen::Matrix3d Q() const { return frame_.Q(g_ + kQ); }
   Eigen::Vector3d lb() const { return Q() * la(); }
-  Eigen::Vector3d ca() const { return frame_.ca0 + frame_.E * Eigen::Vector2d(ca_c_[0], ca_c_[1]); }
-  Eigen::Vector3d cb() const { return frame_.cb0 + frame_.F * Eigen::Vector3d(cb_c_[0], cb_c_[1], cb_c_[2]); }
+  Eigen::Vector3d ca() const { return AxisCost::center_a(frame_, g_); }
+  Eigen::Vector3d cb() const { return AxisCost::center_b(frame_, g_); }
 
-  std::array<const double*, 6> params(int i) const {
-    return {p_, q_, ca_c_, cb_c_, &pitch_, &latent_[2 * i]};
-  }
-
+  // New anchor at the current parameters; every offset back to zero (the pitch stays).
   void reanchor() {
     frame_.anchor(la(), Q(), ca(), cb());
-    std::fill(p_, p_ + 2, 0.0);
-    std::fill(q_, q_ + 2, 0.0);
-    std::fill(ca_c_, ca_c_ + 2, 0.0);
-    std::fill(cb_c_, cb_c_ + 3, 0.0);
+    std::fill(g_, g_ + kPitch, 0.0);
   }
 
   // Slide along the axis putting cb nearest the mean observed origin of A (paper_estimator).
@@ -504,14 +524,23 @@ class AxisModel final : public Model {
   }
 
   void add_block(ceres::Problem* problem, int i, bool robust) {
-    problem->AddResidualBlock(new AxisCost(poses_[i], &frame_, &noise_), robust_loss(type_, robust), p_, q_,
-                              ca_c_, cb_c_, &pitch_, &latent_[2 * i]);
+    problem->AddResidualBlock(new AxisCost(poses_[i], &frame_, &noise_), robust_loss(type_, robust), g_,
+                              &latent_[2 * i]);
+  }
+
+  // The globals this type holds fixed: the cb offset along the axis (cylindrical: d_i slides),
+  // the pitch (all but helical).
+  std::vector<int> fixed_globals() const {
+    std::vector<int> fixed;
+    if (type_ == JointType::cylindrical) fixed.push_back(kCb + 2);
+    if (type_ != JointType::helical) fixed.push_back(kPitch);
+    return fixed;
   }
 
   // The parameters each type holds fixed; `latents_only` fixes all globals.
   void configure(ceres::Problem* problem, bool latents_only) {
-    if (type_ != JointType::helical) problem->SetParameterBlockConstant(&pitch_);
-    if (type_ == JointType::cylindrical) problem->SetManifold(cb_c_, new ceres::SubsetManifold(3, {2}));
+    const std::vector<int> fixed = fixed_globals();
+    if (!fixed.empty()) problem->SetManifold(g_, new ceres::SubsetManifold(kNumAxisGlobals, fixed));
     if (type_ != JointType::cylindrical) {
       std::vector<double*> blocks;
       problem->GetParameterBlocks(&blocks);
@@ -520,38 +549,28 @@ class AxisModel final : public Model {
           problem->SetManifold(b, new ceres::SubsetManifold(2, {1}));
     }
     if (latents_only)
-      for (double* b : {p_, q_, ca_c_, cb_c_, &pitch_}) problem->SetParameterBlockConstant(b);
+      problem->SetParameterBlockConstant(g_);
   }
 
   JointType type_;
   const std::vector<RigidPose>& poses_;
   AxisFrame frame_;
   NoiseLevel noise_;
-  double p_[2] = {0, 0}, q_[2] = {0, 0}, ca_c_[2] = {0, 0}, cb_c_[3] = {0, 0, 0};
-  double pitch_ = 0;
+  double g_[kNumAxisGlobals] = {};  // layout kP, kQ, kCa, kCb, kPitch
   std::vector<double> latent_;  // per pose: theta_i, slide d_i
 };
 
-bool AxisModel::information(const NoiseLevel& noise, const std::vector<bool>& active,
-                            Information* info) const {
-  AxisModel& self = const_cast<AxisModel&>(*this);
-  self.reanchor();
-  self.noise_ = noise;
-  ceres::Problem problem;
-  std::vector<double*> latents;
-  for (std::size_t i = 0; i < poses_.size(); ++i) {
-    if (!active[i]) continue;
-    self.add_block(&problem, static_cast<int>(i), false);
-    latents.push_back(&self.latent_[2 * i]);
-  }
-  if (latents.size() < 3) return false;
-  self.configure(&problem, false);
-  std::vector<double*> globals{self.p_, self.q_, self.ca_c_, self.cb_c_};
-  if (type_ == JointType::helical) globals.push_back(&self.pitch_);
-  const int latent_size = type_ == JointType::cylindrical ? 2 : 1;
-  *info = schur_information(jacobian(&problem, globals, latents), tangent_size(problem, globals),
-                            latent_size, 6);
-  return true;
+bool AxisModel::information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) {
+  reanchor();
+  noise_ = noise;
+  const std::vector<int> fixed = fixed_globals();
+  std::vector<int> globals;  // the free ones
+  for (int c = 0; c < kNumAxisGlobals; ++c)
+    if (std::find(fixed.begin(), fixed.end(), c) == fixed.end()) globals.push_back(c);
+  const std::vector<int> latents = type_ == JointType::cylindrical ? std::vector<int>{0, 1} : std::vector<int>{0};
+  return schur_information(active, [&](int i) {
+    return pose_jacobian(AxisCost(poses_[i], &frame_, &noise_), {g_, &latent_[2 * i]}, globals, latents);
+  }, info);
 }
 
 void AxisModel::uncertainty(const Information& info, const std::vector<bool>& active,
@@ -665,21 +684,12 @@ class PlanarModel final : public Model {
     *trans2 = std::pow(rot.lb.dot(poses_[i].t) - h_, 2);
   }
 
-  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
-                   Information* info) const override {
-    PlanarModel& self = const_cast<PlanarModel&>(*this);
-    self.reanchor();
-    self.noise_ = noise;
-    ceres::Problem problem;
-    std::vector<double*> latents;
-    for (std::size_t i = 0; i < poses_.size(); ++i) {
-      if (!active[i]) continue;
-      self.add_block(&problem, i, false);
-      latents.push_back(&self.theta_[i]);
-    }
-    if (latents.size() < 3) return false;
-    *info = schur_information(jacobian(&problem, {self.p_, self.q_, &self.h_}, latents), 5, 1, 4);
-    return true;
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) override {
+    reanchor();
+    noise_ = noise;
+    return schur_information(active, [&](int i) {
+      return pose_jacobian(PlanarCost(poses_[i], &frame_, &noise_), {p_, q_, &h_, &theta_[i]}, {0, 1, 2, 3, 4}, {0});
+    }, info);
   }
 
   void export_to(JointFit* fit, const std::vector<bool>&) const override {
@@ -799,21 +809,13 @@ class SphericalModel final : public Model {
     *trans2 = (poses_[i].t - (Eigen::Vector3d(cb_) - R * Eigen::Vector3d(ca_))).squaredNorm();
   }
 
-  bool information(const NoiseLevel& noise, const std::vector<bool>& active,
-                   Information* info) const override {
-    SphericalModel& self = const_cast<SphericalModel&>(*this);
-    self.reanchor();
-    self.noise_ = noise;
-    ceres::Problem problem;
-    std::vector<double*> latents;
-    for (std::size_t i = 0; i < poses_.size(); ++i) {
-      if (!active[i]) continue;
-      self.add_block(&problem, i, false);
-      latents.push_back(&self.d_[3 * i]);
-    }
-    if (latents.size() < 3) return false;
-    *info = schur_information(jacobian(&problem, {self.ca_, self.cb_}, latents), 6, 3, 6);
-    return true;
+  bool information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) override {
+    reanchor();
+    noise_ = noise;
+    return schur_information(active, [&](int i) {
+      return pose_jacobian(SphericalCost(poses_[i], &R0_[i], &noise_), {ca_, cb_, &d_[3 * i]}, {0, 1, 2, 3, 4, 5},
+                           {0, 1, 2});
+    }, info);
   }
 
   void export_to(JointFit* fit, const std::vector<bool>&) const override {
@@ -917,8 +919,8 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
   const auto fit_once = [&]() {
     model->solve(noise, false, active);
     evaluate();
-    const bool clean = std::none_of(s.begin(), s.end(), [&](double x) { return x > threshold; });
-    if (!options.robust || clean) {
+    const auto beyond = std::count_if(s.begin(), s.end(), [&](double x) { return x > threshold; });
+    if (!options.robust || beyond == 0) {
       if (std::find(active.begin(), active.end(), false) == active.end()) return;
       // Poses the start left out fit as well as the rest: take them back.
       active.assign(n, true);
@@ -926,6 +928,10 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
       evaluate();
       return;
     }
+    // A model that leaves most poses beyond the threshold does not hold the motion; the robust
+    // fit (breakdown point one half) cannot find a majority for it either, so its least-squares
+    // fit stands.
+    if (2 * beyond > n) return;
     model->solve(noise, true, std::vector<bool>(n, true));
     evaluate();
     for (int i = 0; i < n; ++i) active[i] = s[i] <= threshold;
@@ -962,11 +968,11 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
     fit.chi2 += std::min(s[i], outlier_cost(n));
     inlier[i] = !fit.outlier[i];
   }
-  fit.noise_estimate = estimate_noise(inlier);
+  if (options.covariance) fit.noise_estimate = estimate_noise(inlier);
   fit.num_parameters = joint_parameter_count(type, n);
   fit.bic = fit.chi2 + fit.num_parameters * std::log(6.0 * n);
   model->export_to(&fit, inlier);
-  if (have_info) model->uncertainty(info, inlier, &fit);
+  if (options.covariance && have_info) model->uncertainty(info, inlier, &fit);
   return fit;
 }
 

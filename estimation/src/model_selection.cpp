@@ -1,7 +1,11 @@
 #include "jointscan/estimation/model_selection.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <atomic>
+#include <functional>
 #include <limits>
+#include <thread>
 
 namespace jointscan {
 
@@ -17,13 +21,67 @@ bool joint_type_contains(JointType outer, JointType inner) {
   }
 }
 
+namespace {
+
+// Runs job(k) for k = 0 .. count-1 on `threads` threads (0: all cores).
+void parallel_for(int count, int threads, const std::function<void(int)>& job) {
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int n = std::min(count, threads > 0 ? threads : cores);
+  std::atomic<int> next{0};
+  const auto work = [&]() {
+    for (int k = next++; k < count; k = next++) job(k);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+}
+
+// The 99.73% (one-sided 3-sigma) quantile of chi^2 with `dof` degrees of freedom, by the
+// Wilson-Hilferty cube-root approximation (9.1 for 1 dof against 9.0 exact).
+double chi2_quantile_3sigma(int dof) {
+  constexpr double z = 2.782;  // standard normal 99.73% quantile
+  const double a = 2.0 / (9.0 * dof);
+  return dof * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
+// misfit(S) / L of model_selection.hpp for every candidate, on the inliers of `reference`.
+std::vector<double> relative_misfits(const std::vector<JointFit>& candidates, const std::vector<RigidPose>& poses,
+                                     const JointFit& reference) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  int m = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    if (!reference.outlier[i]) mean += poses[i].t, ++m;
+  // No motion of A's origin to compare with: no type's misfit is negligible.
+  std::vector<double> misfit(candidates.size(), std::numeric_limits<double>::infinity());
+  if (m == 0) return misfit;
+  mean /= m;
+  double spread2 = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    if (!reference.outlier[i]) spread2 += (poses[i].t - mean).squaredNorm() / m;
+  if (!(spread2 > 0)) return misfit;
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    double t2 = 0, r2 = 0;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      if (reference.outlier[i]) continue;
+      t2 += std::pow(candidates[k].translation_residual[i], 2) / m;
+      r2 += std::pow(candidates[k].rotation_residual_rad[i], 2) / m;
+    }
+    misfit[k] = std::sqrt(t2 / spread2 + r2);
+  }
+  return misfit;
+}
+
+}  // namespace
+
 JointSelection select_joint_type(const std::vector<RigidPose>& poses,
                                  const JointSelectionOptions& options) {
   const JointFitStart start = joint_fit_start(poses);
   const int n = static_cast<int>(poses.size());
   JointSelection selection;
   const bool noise_given = options.noise.rotation_rad > 0 && options.noise.translation > 0;
-  // Own-noise fits of the types no other candidate contains.
+  // Own-noise fits of the types no other candidate contains (two rounds: only their noise
+  // estimates are used).
   std::vector<JointFit> own(options.types.size());
   std::vector<bool> has_own(options.types.size(), false);
   if (noise_given) {
@@ -32,36 +90,71 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
     constexpr double kInf = std::numeric_limits<double>::infinity();
     NoiseLevel shared{kInf, kInf};
     JointFitOptions own_options;
-    own_options.max_noise_rounds = 3;  // only the noise estimate is used
-    for (std::size_t k = 0; k < options.types.size(); ++k) {
+    own_options.max_noise_rounds = 2;
+    own_options.covariance = false;  // the estimate is the noise of the last round
+    const int num_types = static_cast<int>(options.types.size());
+    for (int k = 0; k < num_types; ++k) {
       const JointType type = options.types[k];
-      const bool maximal = std::none_of(options.types.begin(), options.types.end(), [&](JointType other) {
+      has_own[k] = std::none_of(options.types.begin(), options.types.end(), [&](JointType other) {
         return other != type && joint_type_contains(other, type);
       });
-      if (!maximal) continue;
-      own[k] = fit_joint(type, poses, own_options, &start);
-      has_own[k] = true;
+    }
+    parallel_for(num_types, options.threads, [&](int k) {
+      if (has_own[k]) own[k] = fit_joint(options.types[k], poses, own_options, &start);
+    });
+    for (int k = 0; k < num_types; ++k) {
       const JointFit& f = own[k];
-      if (2 * f.num_outliers > n) continue;
-      if (f.noise_estimable[0]) shared.rotation_rad = std::min(shared.rotation_rad, f.noise_estimate.rotation_rad);
-      if (f.noise_estimable[1]) shared.translation = std::min(shared.translation, f.noise_estimate.translation);
+      if (!has_own[k] || 2 * f.num_outliers > n) continue;
+      if (f.noise_estimable[0]) shared.rotation_rad = std::min(shared.rotation_rad, f.noise.rotation_rad);
+      if (f.noise_estimable[1]) shared.translation = std::min(shared.translation, f.noise.translation);
     }
     if (!(shared.rotation_rad < kInf)) shared.rotation_rad = start.noise.rotation_rad;
     if (!(shared.translation < kInf)) shared.translation = start.noise.translation;
     selection.noise = shared;
   }
+  // Candidates are scored without their covariance; the winner's is computed at the end.
   JointFitOptions scored;
   scored.noise = selection.noise;
   scored.estimate_noise = false;
-  for (std::size_t k = 0; k < options.types.size(); ++k)
-    selection.candidates.push_back(has_own[k] ? refit_joint(own[k], poses, scored)
-                                              : fit_joint(options.types[k], poses, scored, &start));
+  scored.covariance = false;
+  selection.candidates.resize(options.types.size());
+  parallel_for(static_cast<int>(options.types.size()), options.threads, [&](int k) {
+    selection.candidates[k] = has_own[k] ? refit_joint(own[k], poses, scored)
+                                         : fit_joint(options.types[k], poses, scored, &start);
+  });
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < selection.candidates.size(); ++k)
     if (selection.candidates[k].bic < best) {
       best = selection.candidates[k].bic;
-      selection.winner = static_cast<int>(k);
+      selection.bic_winner = static_cast<int>(k);
     }
+  // Extra freedoms must be significant (model_selection.hpp): the best nested simpler type
+  // whose chi^2 the winner does not beat by the 3-sigma quantile.
+  selection.winner = selection.bic_winner;
+  for (bool simplified = true; simplified;) {
+    simplified = false;
+    const JointFit& w = selection.candidates[selection.winner];
+    int best_nested = -1;
+    for (std::size_t k = 0; k < selection.candidates.size(); ++k) {
+      const JointFit& c = selection.candidates[k];
+      if (c.num_parameters >= w.num_parameters || !joint_type_contains(w.type, c.type)) continue;
+      if (c.chi2 - w.chi2 >= chi2_quantile_3sigma(w.num_parameters - c.num_parameters)) continue;
+      if (best_nested < 0 || c.bic < selection.candidates[best_nested].bic) best_nested = static_cast<int>(k);
+    }
+    if (best_nested >= 0) selection.winner = best_nested, simplified = true;
+  }
+  // Then the simplest type with a physically negligible misfit, if simpler still.
+  selection.relative_misfit = relative_misfits(selection.candidates, poses, selection.candidates[selection.bic_winner]);
+  for (std::size_t k = 0; k < selection.candidates.size(); ++k)
+    if (selection.relative_misfit[k] <= kNegligibleMisfit &&
+        selection.candidates[k].num_parameters < selection.candidates[selection.winner].num_parameters)
+      selection.winner = static_cast<int>(k);
+  // The winner is refitted as fit_joint() fits it alone: with its own noise estimate unless the
+  // noise is given (a type chosen for a negligible misfit takes that misfit as noise, so its
+  // outliers are the poses it does not explain), and with its covariance.
+  scored.estimate_noise = !noise_given;
+  scored.covariance = true;
+  selection.selected = refit_joint(selection.candidates[selection.winner], poses, scored);
   return selection;
 }
 

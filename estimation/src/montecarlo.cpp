@@ -217,11 +217,13 @@ std::vector<ClassificationRow> run_classification(const MonteCarloProtocol& prot
   const int trials = std::max(0, protocol.trials);
   const std::size_t n_jobs = rows.size() * trials;
   std::vector<int> selected(n_jobs, 0);  // each job writes its own slot
+  JointSelectionOptions selection_options;
+  selection_options.threads = 1;  // the trials already run in parallel
   auto work = [&](std::size_t first, std::size_t stride) {
     for (std::size_t job = first; job < n_jobs; job += stride) {
       const ClassificationRow& c = rows[job / trials];
       const SimulatedTrial t = simulate_trial(protocol, c.range_deg, c.samples, job % trials);
-      selected[job] = static_cast<int>(select_joint_type(t.poses).best().type);
+      selected[job] = static_cast<int>(select_joint_type(t.poses, selection_options).best().type);
     }
   };
   const int n_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());

@@ -4,11 +4,16 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <sstream>
+#include <string_view>
 #include <system_error>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "jointscan/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
@@ -84,7 +89,7 @@ struct Header {
   std::size_t data_offset = 0;
 };
 
-Header parse_header(const std::string& path, const std::string& buf) {
+Header parse_header(const std::string& path, std::string_view buf) {
   auto fail = [&](int line, const std::string& what) -> void {
     throw InputError(located(path, line, what));
   };
@@ -98,7 +103,7 @@ Header parse_header(const std::string& path, const std::string& buf) {
   while (true) {
     const std::size_t eol = buf.find('\n', pos);
     if (eol == std::string::npos) fail(0, "PLY header has no 'end_header' line (truncated?)");
-    std::string line = buf.substr(pos, eol - pos);
+    std::string line(buf.substr(pos, eol - pos));
     pos = eol + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -167,7 +172,7 @@ Header parse_header(const std::string& path, const std::string& buf) {
 // Reads values from the binary body; `swap` for big-endian files on this little-endian host.
 class BinaryInput {
  public:
-  BinaryInput(const std::string& buf, std::size_t offset, bool swap)
+  BinaryInput(std::string_view buf, std::size_t offset, bool swap)
       : p_(buf.data() + offset), end_(buf.data() + buf.size()), swap_(swap) {}
   std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
   bool has(std::size_t n) const { return remaining() >= n; }
@@ -189,22 +194,10 @@ class BinaryInput {
   bool only_whitespace_left() const {
     return std::all_of(p_, end_, [](char c) { return c == '\n' || c == '\r' || c == ' '; });
   }
-  // Fixed-size records: the value of type t at `at`, and skipping whole records.
+  // Fixed-size records: where they start, the byte order, and skipping them.
   const char* position() const { return p_; }
+  bool swapped() const { return swap_; }
   void advance(std::size_t n) { p_ += n; }
-  double value_at(const char* at, Type t) const {
-    switch (t) {
-      case Type::i8: return static_cast<std::int8_t>(*at);
-      case Type::u8: return static_cast<std::uint8_t>(*at);
-      case Type::i16: return get_at<std::int16_t>(at);
-      case Type::u16: return get_at<std::uint16_t>(at);
-      case Type::i32: return get_at<std::int32_t>(at);
-      case Type::u32: return get_at<std::uint32_t>(at);
-      case Type::f32: return get_at<float>(at);
-      case Type::f64: return get_at<double>(at);
-    }
-    return 0;
-  }
 
  private:
   template <typename T>
@@ -230,16 +223,27 @@ class BinaryInput {
 // Whitespace-separated numbers of an ASCII body (line structure is not significant).
 class AsciiInput {
  public:
-  AsciiInput(const std::string& buf, std::size_t offset)
+  AsciiInput(std::string_view buf, std::size_t offset)
       : p_(buf.data() + offset), end_(buf.data() + buf.size()) {}
   std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
 
-  // False at the end of the data; throws (via `bad`) for a token that is not a number.
-  bool next(double* v, std::string* bad) {
+  // False at the end of the data, or (with the token in `bad`) for a token that is not a
+  // number. `integer`: an integer property, parsed as such (faster; a token such as "1.0"
+  // is then retried as a floating-point number).
+  bool next(double* v, std::string* bad, bool integer = false) {
     while (p_ < end_ && is_space(*p_)) ++p_;
     if (p_ == end_) return false;
     const char* start = p_;
     if (*p_ == '+') ++p_;  // from_chars does not take a leading '+'
+    if (integer) {
+      long long i = 0;
+      const auto [ptr, ec] = std::from_chars(p_, end_, i);
+      if (ec == std::errc() && (ptr == end_ || is_space(*ptr))) {
+        *v = static_cast<double>(i);
+        p_ = ptr;
+        return true;
+      }
+    }
     const auto [ptr, ec] = std::from_chars(p_, end_, *v);
     if ((ec != std::errc() && ec != std::errc::result_out_of_range) ||
         (ptr < end_ && !is_space(*ptr))) {
@@ -313,7 +317,7 @@ class BodyReader {
   bool value(Type t, double* v) {
     if constexpr (std::is_same_v<Input, AsciiInput>) {
       std::string bad;
-      if (in_.next(v, &bad)) return true;
+      if (in_.next(v, &bad, is_integer(t))) return true;
       if (!bad.empty()) fail("'" + bad + "' is not a number");
       return false;
     } else {
@@ -376,7 +380,8 @@ class BodyReader {
   }
 
   // Binary vertices without list properties are fixed-size records: one bounds check for the
-  // whole element, then direct reads at known offsets (the fast path, > 5 M vertices/s).
+  // whole element, then each used property copied as one strided column, its type and
+  // destination resolved once per column, not per vertex (the fast path, > 5 M vertices/s).
   bool read_fixed_size_vertices(const Element& e, bool normals, bool colors, PointCloud* c) {
     std::size_t stride = 0;
     std::vector<std::pair<std::size_t, const Property*>> used;
@@ -386,15 +391,76 @@ class BodyReader {
       stride += type_size(p.type);
     }
     if (in_.remaining() < e.count * stride) truncated(e, in_.remaining() / stride);
+    if (e.count == 0) return true;
     const char* base = in_.position();
-    for (std::size_t i = 0; i < e.count; ++i, base += stride) {
-      for (const auto& [offset, p] : used) {
-        const double v = in_.value_at(base + offset, p->type);
-        store(p->slot, p->type, v, i, normals, colors, c);
-      }
+    const bool swap = in_.swapped();
+    for (const auto& [offset, p] : used) {
+      const Slot slot = p->slot;
+      const Type type = p->type;
+      if ((slot == Slot::nx || slot == Slot::ny || slot == Slot::nz) && !normals) continue;
+      if ((slot == Slot::red || slot == Slot::green || slot == Slot::blue) && !colors) continue;
+      with_value_type(type, [&](auto zero) {
+        using T = decltype(zero);
+        auto column = [&](auto put) {
+          if (swap) copy_column<T, true>(base + offset, stride, e.count, put);
+          else copy_column<T, false>(base + offset, stride, e.count, put);
+        };
+        switch (slot) {
+          case Slot::x: case Slot::y: case Slot::z: {
+            double* out = c->points.front().data() + (static_cast<int>(slot) - static_cast<int>(Slot::x));
+            column([out](std::size_t i, T v) { out[3 * i] = static_cast<double>(v); });
+            break;
+          }
+          case Slot::nx: case Slot::ny: case Slot::nz: {
+            double* out = c->normals.front().data() + (static_cast<int>(slot) - static_cast<int>(Slot::nx));
+            column([out](std::size_t i, T v) { out[3 * i] = static_cast<double>(v); });
+            break;
+          }
+          case Slot::red: case Slot::green: case Slot::blue: {
+            const int k = static_cast<int>(slot) - static_cast<int>(Slot::red);
+            column([c, k, type](std::size_t i, T v) { c->colors[i][k] = color_byte(type, v); });
+            break;
+          }
+          case Slot::confidence:
+            column([c](std::size_t i, T v) { c->confidence[i] = static_cast<float>(v); });
+            break;
+          case Slot::label:
+            column([c](std::size_t i, T v) { c->labels[i] = static_cast<std::int32_t>(v); });
+            break;
+          case Slot::skip: break;
+        }
+      });
     }
     in_.advance(e.count * stride);
     return true;
+  }
+
+  // Calls fn(T{}) with the C++ type of a PLY property type.
+  template <typename Fn>
+  static void with_value_type(Type t, Fn fn) {
+    switch (t) {
+      case Type::i8: fn(std::int8_t{}); break;
+      case Type::u8: fn(std::uint8_t{}); break;
+      case Type::i16: fn(std::int16_t{}); break;
+      case Type::u16: fn(std::uint16_t{}); break;
+      case Type::i32: fn(std::int32_t{}); break;
+      case Type::u32: fn(std::uint32_t{}); break;
+      case Type::f32: fn(float{}); break;
+      case Type::f64: fn(double{}); break;
+    }
+  }
+
+  // put(i, value) for the T at `first + i * stride`, i < n (byte-swapped if kSwap).
+  template <typename T, bool kSwap, typename Put>
+  static void copy_column(const char* first, std::size_t stride, std::size_t n, Put put) {
+    for (std::size_t i = 0; i < n; ++i, first += stride) {
+      char bytes[sizeof(T)];
+      std::memcpy(bytes, first, sizeof(T));
+      if constexpr (kSwap) std::reverse(bytes, bytes + sizeof(T));
+      T v;
+      std::memcpy(&v, bytes, sizeof(T));
+      put(i, v);
+    }
   }
 
   static void store(Slot slot, Type type, double v, std::size_t i, bool normals, bool colors,
@@ -522,24 +588,45 @@ std::size_t drop_nonfinite(PointCloud* c) {
   return n - kept;
 }
 
-std::string read_whole_file(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw InputError(located(path, 0, "no such file"));
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(located(path, 0, "not a regular file"));
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw InputError(located(path, 0, std::string("cannot open: ") + std::strerror(errno)));
-  std::string buf;
-  char chunk[1 << 16];
-  std::size_t n;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (!ec) buf.reserve(size);
-  while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) buf.append(chunk, n);
-  const bool error = std::ferror(f);
-  std::fclose(f);
-  if (error) throw InputError(located(path, 0, "read error"));
-  return buf;
-}
+// The whole file, memory-mapped read-only and pre-faulted (MAP_POPULATE): no copy into a
+// buffer and one page-table fill instead of a fault per page, which dominates reading a large
+// binary PLY on a virtual machine.
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw InputError(located(path, 0, "no such file"));
+    if (!std::filesystem::is_regular_file(path, ec))
+      throw InputError(located(path, 0, "not a regular file"));
+    const int fd = ::open(path.c_str(), O_RDONLY);
+    if (fd < 0) throw InputError(located(path, 0, std::string("cannot open: ") + std::strerror(errno)));
+    struct stat st;
+    if (::fstat(fd, &st) != 0) {
+      ::close(fd);
+      throw InputError(located(path, 0, "cannot read its size"));
+    }
+    size_ = static_cast<std::size_t>(st.st_size);
+    if (size_ > 0) {
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (p == MAP_FAILED) {
+        ::close(fd);
+        throw InputError(located(path, 0, std::string("cannot map: ") + std::strerror(errno)));
+      }
+      data_ = static_cast<const char*>(p);
+    }
+    ::close(fd);
+  }
+  ~MappedFile() {
+    if (data_) ::munmap(const_cast<char*>(data_), size_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view text() const { return {data_ ? data_ : "", size_}; }
+
+ private:
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+};
 
 // ----------------------------------------------------------------------------- data output
 
@@ -577,7 +664,8 @@ class Writer {
 }  // namespace
 
 PointCloud read_ply(const std::string& path, PlyReadStats* stats) {
-  const std::string buf = read_whole_file(path);
+  const MappedFile file(path);
+  const std::string_view buf = file.text();
   const Header h = parse_header(path, buf);
   PointCloud cloud;
   if (h.format == Format::ascii)

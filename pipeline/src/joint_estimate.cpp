@@ -1,27 +1,102 @@
 #include "jointscan/pipeline/joint_estimate.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "jointscan/estimation/model_selection.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
 
 namespace jointscan::pipeline {
 
+namespace {
+
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+// The candidates: the joints of one degree of freedom (and rigid). A scan sequence has one
+// joint variable per scan; the multi-DOF types (cylindrical, spherical, planar) add one or two
+// free parameters per scan, which with a handful of scans absorb registration error rather
+// than motion (on testdata/pliers, 8 scans, spherical and planar beat revolute by BIC).
+constexpr std::array<JointType, 4> kScanJointTypes{JointType::rigid, JointType::prismatic,
+                                                   JointType::revolute, JointType::helical};
+
+bool is_revolute_family(JointType t) {
+  return t == JointType::revolute || t == JointType::helical || t == JointType::cylindrical;
+}
+
+// Values relative to the first, and their spread (max - min).
+std::vector<double> relative_to_first(const std::vector<double>& v, double scale, double* range) {
+  std::vector<double> out;
+  for (double x : v) out.push_back(scale * (x - v.front()));
+  *range = out.empty() ? 0.0
+                       : *std::max_element(out.begin(), out.end()) -
+                             *std::min_element(out.begin(), out.end());
+  return out;
+}
+
+// The poses with both part frames moved to origin c (T' = Tc^-1 T Tc, Tc = translation by c):
+// t' = R c + t - c. A registration's pose error is a small rotation about the registered
+// part's centroid plus a small translation; about a far-away origin that rotation becomes a
+// large translation error correlated with it, which the estimators' independent rotation and
+// translation noise does not model (free-rotation types then absorb it and win the selection).
+// About the moving part's centroid the two are nearly independent, as modelled.
+std::vector<RigidPose> with_origin_at(const std::vector<RigidPose>& poses, const Eigen::Vector3d& c) {
+  std::vector<RigidPose> out;
+  for (const auto& p : poses) out.push_back({p.R, p.R * c + p.t - c});
+  return out;
+}
+
+}  // namespace
+
 JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_moving,
                              const Eigen::Vector3d& reference_point_base) {
+  const Eigen::Vector3d& c = reference_point_base;
+  const std::vector<RigidPose> poses = with_origin_at(poses_base_from_moving, c);
   PaperEstimatorOptions options;
-  options.reference_point_b = reference_point_base;
-  const RevoluteEstimate e = estimate_revolute(poses_base_from_moving, options);
+  options.reference_point_b = Eigen::Vector3d::Zero();
+  const RevoluteEstimate paper = estimate_revolute(poses, options);
   JointEstimate out;
-  out.determined = e.diagnostics.axis_determined;
-  out.type = out.determined ? "revolute" : "rigid";
-  out.axis_moving = e.joint.axis_a;
-  out.axis_base = e.joint.axis_b;
-  out.center_moving = e.joint.center_a;
-  out.center_base = e.joint.center_b;
-  for (const auto& p : e.poses) out.angles_deg.push_back(p.angle_deg);
-  out.angle_range_deg = e.diagnostics.angle_range_deg;
-  out.rotation_noise_deg = e.uncertainty.rotation_noise_deg;
-  out.uncertainty_axis_deg = e.uncertainty.axis_deg;
-  out.uncertainty_center = e.uncertainty.center_b;
-  out.warnings = e.diagnostics.warnings;
+  out.warnings = paper.diagnostics.warnings;
+  out.rotation_noise_deg = paper.uncertainty.rotation_noise_deg;
+  out.angles_deg.assign(poses.size(), 0.0);
+  out.displacements.assign(poses.size(), 0.0);
+  if (!paper.diagnostics.axis_determined || poses.size() < 3) {
+    out.angle_range_deg = paper.diagnostics.angle_range_deg;
+    return out;
+  }
+
+  JointSelectionOptions selection_options;
+  selection_options.types.assign(kScanJointTypes.begin(), kScanJointTypes.end());
+  const JointSelection selection = select_joint_type(poses, selection_options);
+  const JointFit& fit = selection.best();
+  out.type = joint_type_name(fit.type);
+  out.determined = fit.type != JointType::rigid;
+  out.has_axis = fit.type != JointType::rigid && fit.type != JointType::spherical;
+  out.rotation_noise_deg = selection.noise.rotation_rad * kDegPerRad;
+  out.axis_moving = fit.axis_a;
+  out.axis_base = fit.axis_b;
+  out.center_moving = fit.center_a + c;
+  out.center_base = fit.center_b + c;
+  if (out.has_axis) {
+    // Slide the axis point along the axis to the point nearest the reference (the origin of
+    // the shifted frames); for the revolute family ca moves with cb (sliding both together
+    // changes nothing).
+    const double s = -fit.center_b.dot(fit.axis_b);
+    out.center_base += s * fit.axis_b;
+    if (is_revolute_family(fit.type)) out.center_moving += s * fit.axis_a;
+  }
+  if (!fit.angles_rad.empty())
+    out.angles_deg = relative_to_first(fit.angles_rad, kDegPerRad, &out.angle_range_deg);
+  if (!fit.displacements.empty())
+    out.displacements = relative_to_first(fit.displacements, 1.0, &out.displacement_range);
+  out.uncertainty_axis_deg = fit.uncertainty.axis_b_deg;
+  // The fit's center uncertainty holds at its own cb; a distance s along the axis away, the
+  // axis direction error adds s times its angle (added in quadrature, correlation ignored).
+  const double shift = (out.center_base - fit.center_b).norm();
+  out.uncertainty_center = std::hypot(fit.uncertainty.center_b,
+                                      shift * fit.uncertainty.axis_b_deg / kDegPerRad);
+  for (std::size_t i = 0; i < fit.outlier.size(); ++i)
+    if (fit.outlier[i]) out.outlier_poses.push_back(static_cast<int>(i));
   return out;
 }
 

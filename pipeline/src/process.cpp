@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
@@ -31,11 +32,9 @@ using segmentation::kUnassigned;
 using segmentation::ScanLabels;
 
 constexpr std::size_t kMinScanPoints = 100;
-// A scan whose best base alignment puts fewer of its points on the reference than this does
-// not overlap it (a correct alignment of the base alone typically scores 0.3 to 0.9).
+// A scan whose best alignment puts fewer of its points on its neighbouring scan than this does
+// not overlap it (a correct alignment of the dominant part alone typically scores 0.3 to 0.9).
 constexpr double kMinOverlapFraction = 0.1;
-// The majority base region must cover this much of the reference to re-register onto it.
-constexpr double kMinBaseRegionFraction = 0.2;
 // Fewer moving points than this fraction of all points: no second part.
 constexpr double kMinMovingFraction = 0.01;
 // Joint motion below this rotation range (or within 5 rotation-noise sigmas) is no motion.
@@ -46,6 +45,15 @@ constexpr int kMaxRelabelRounds = 2;
 // Registration works on an even subsample of each cloud: its result is a transform, and a few
 // thousand points determine it as well as all of them (the labels come from segmentation).
 constexpr std::size_t kRegistrationPoints = 4000;
+// An ICP that stops unconverged is continued from where it stopped at most this often.
+constexpr int kMaxRegistrationRestarts = 2;
+// The global pre-alignment is tried only when the ICP leaves more than 40% of the source off
+// the target.
+constexpr double kConfidentOverlap = 0.6;
+// maximise_overlap: points it scores, its smallest step (in match distances), its budget.
+constexpr std::size_t kOverlapPoints = 1000;
+constexpr double kOverlapFinalStep = 0.1;
+constexpr int kMaxOverlapEvaluations = 150;
 constexpr double kLabelsSettled = 0.002;  // fraction of points changing label
 
 const Rgb kBaseColor{70, 130, 180}, kMovingColor{230, 120, 40}, kUnassignedColor{160, 160, 160},
@@ -81,6 +89,11 @@ PointCloud subsample(const PointCloud& cloud, std::size_t max_points) {
   return out;
 }
 
+PointCloud part_points(const PointCloud& cloud, const std::vector<std::uint8_t>& mask) {
+  std::vector<std::int32_t> labels(mask.begin(), mask.end());
+  return part_points(cloud, labels, 1);
+}
+
 void append_points(PointCloud& model, const PointCloud& part, const Eigen::Isometry3d& T) {
   for (std::size_t k = 0; k < part.size(); ++k) {
     model.points.push_back(T * part.points[k]);
@@ -107,18 +120,40 @@ registration::TargetOptions target_options(int threads) {
   return o;
 }
 
-// Fraction of `source` points that T_target_from_source puts within `distance` of a target
-// point: the score of an alignment, independent of the ICP's own (annealed) inlier scale.
-double matched_fraction(const PointCloud& source, const PreparedTarget& target,
-                        const Eigen::Isometry3d& T_target_from_source, double distance) {
+// Per point of `source` mapped by T_target_from_source: the squared distance to its nearest
+// target point (infinity where the target has none).
+std::vector<double> nearest_squared_distances(const PointCloud& source, const PreparedTarget& target,
+                                              const Eigen::Isometry3d& T_target_from_source) {
   std::vector<Eigen::Vector3d> queries(source.size());
   for (std::size_t k = 0; k < source.size(); ++k) queries[k] = T_target_from_source * source.points[k];
   std::vector<int> index;
   std::vector<double> d2;
   target.nearest(queries, &index, &d2, 1);
-  std::size_t matched = 0;
-  for (std::size_t k = 0; k < source.size(); ++k) matched += index[k] >= 0 && d2[k] <= distance * distance;
-  return source.size() ? static_cast<double>(matched) / source.size() : 0.0;
+  for (std::size_t k = 0; k < source.size(); ++k)
+    if (index[k] < 0) d2[k] = std::numeric_limits<double>::infinity();
+  return d2;
+}
+
+// Per point of `source`: does T_target_from_source put it within `distance` of a target point?
+std::vector<std::uint8_t> points_on(const PointCloud& source, const PreparedTarget& target,
+                                    const Eigen::Isometry3d& T_target_from_source, double distance) {
+  const std::vector<double> d2 = nearest_squared_distances(source, target, T_target_from_source);
+  std::vector<std::uint8_t> on(source.size());
+  for (std::size_t k = 0; k < source.size(); ++k) on[k] = d2[k] <= distance * distance;
+  return on;
+}
+
+std::size_t count_set(const std::vector<std::uint8_t>& mask) {
+  return static_cast<std::size_t>(std::count(mask.begin(), mask.end(), std::uint8_t{1}));
+}
+
+// Fraction of `source` points that T_target_from_source puts within `distance` of a target
+// point: the score of an alignment, independent of the ICP's own (annealed) inlier scale.
+double matched_fraction(const PointCloud& source, const PreparedTarget& target,
+                        const Eigen::Isometry3d& T_target_from_source, double distance) {
+  if (source.size() == 0) return 0.0;
+  return static_cast<double>(count_set(points_on(source, target, T_target_from_source, distance))) /
+         source.size();
 }
 
 struct Fit {
@@ -127,45 +162,100 @@ struct Fit {
   double rmse = 0;    // the ICP's inlier RMSE
 };
 
-// The robust ICP from each start; the result with the best score.
+// Soft overlap of `source` with the target at pose T: sum over source points of
+// max(0, 1 - d^2 / D^2), d the distance to the nearest target point, D = `distance`.
+double soft_overlap(const PointCloud& source, const PreparedTarget& target,
+                    const Eigen::Isometry3d& T_target_from_source, double distance) {
+  double score = 0;
+  for (double d2 : nearest_squared_distances(source, target, T_target_from_source))
+    score += std::max(0.0, 1.0 - d2 / (distance * distance));
+  return score;
+}
+
+// Pattern search (Hooke-Jeeves style: +-step along each of 3 translations and 3 rotations
+// about the source centroid, step halved when no move helps) for the pose of greatest
+// soft_overlap near T. The robust ICP drops pairs on the target's edge, so sliding along a
+// plane (a flat door) costs it nothing and it stops wherever its start left it; the overlap
+// does see a part hanging over an edge, and brings it back.
+Eigen::Isometry3d maximise_overlap(const PointCloud& source, const PreparedTarget& target,
+                                   Eigen::Isometry3d T, double distance) {
+  const PointCloud sample = subsample(source, kOverlapPoints);
+  if (sample.size() == 0) return T;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : sample.points) centroid += p;
+  centroid /= static_cast<double>(sample.size());
+  double radius2 = 0;
+  for (const auto& p : sample.points) radius2 += (p - centroid).squaredNorm();
+  const double radius = std::max(distance, std::sqrt(radius2 / sample.size()));
+  double best = soft_overlap(sample, target, T, distance);
+  double step = distance;  // translation; rotations by step / radius
+  for (int evaluations = 0; step > kOverlapFinalStep * distance && evaluations < kMaxOverlapEvaluations;) {
+    bool moved = false;
+    for (int axis = 0; axis < 6; ++axis)
+      for (double sign : {1.0, -1.0}) {
+        Eigen::Isometry3d move = Eigen::Isometry3d::Identity();
+        const Eigen::Vector3d c = T * centroid, e = Eigen::Vector3d::Unit(axis % 3);
+        if (axis < 3) {
+          move.translation() = sign * step * e;
+        } else {
+          move.linear() = Eigen::AngleAxisd(sign * step / radius, e).toRotationMatrix();
+          move.translation() = c - move.linear() * c;
+        }
+        const Eigen::Isometry3d candidate = move * T;
+        const double score = soft_overlap(sample, target, candidate, distance);
+        ++evaluations;
+        if (score > best) {
+          best = score;
+          T = candidate;
+          moved = true;
+        }
+      }
+    if (!moved) step *= 0.5;
+  }
+  return T;
+}
+
+// The robust ICP from each start; the result with the best score, its overlap then maximised
+// and the ICP run once more from there (see maximise_overlap).
 Fit best_registration(const PointCloud& source, const PreparedTarget& target,
                       const std::vector<Eigen::Isometry3d>& starts, double match_distance,
                       Fit best = {}) {
   registration::RegistrationOptions options;
   options.threads = 1;
+  auto run = [&](const Eigen::Isometry3d& start) {
+    RegistrationResult r = registration::register_robust(source, target, start, options);
+    // From a far start the annealing can use up the iterations while the pose still moves:
+    // continue from where it stopped.
+    for (int more = 0; more < kMaxRegistrationRestarts && !r.converged; ++more)
+      r = registration::register_robust(source, target, r.T_target_from_source, options);
+    return Fit{r.T_target_from_source,
+               matched_fraction(source, target, r.T_target_from_source, match_distance), r.inlier_rmse};
+  };
+  const double incoming = best.score;
   for (const auto& start : starts) {
-    const RegistrationResult r = registration::register_robust(source, target, start, options);
-    const double score = matched_fraction(source, target, r.T_target_from_source, match_distance);
-    if (score > best.score) best = {r.T_target_from_source, score, r.inlier_rmse};
+    const Fit fit = run(start);
+    if (fit.score > best.score) best = fit;
+  }
+  if (best.score > incoming) {
+    const Fit polished = run(maximise_overlap(source, target, best.T_target_from_source, match_distance));
+    if (polished.score >= best.score) best = polished;
   }
   return best;
 }
 
 // The global pre-alignment of `coarse_source` onto `coarse_target`, refined by the robust ICP
-// of `source` on `target`; replaces `fit` when it scores better.
+// of `source` on `target`; replaces `fit` when it scores better. Skipped when `fit` already
+// puts kConfidentOverlap of the source on the target (a symmetric or partial global match
+// could otherwise outscore a right but partial overlap).
 Fit better_with_global(const PointCloud& source, const PointCloud& coarse_source,
                        const PreparedTarget& target, const PointCloud& coarse_target,
                        double match_distance, Fit fit) {
   registration::GlobalAlignmentOptions global;
   global.threads = 1;
+  if (fit.score >= kConfidentOverlap) return fit;  // the ICP from the given starts found it
   const auto coarse = registration::align_globally(coarse_source, coarse_target, global);
   if (!coarse.found) return fit;
   return best_registration(source, target, {coarse.T_target_from_source}, match_distance, fit);
-}
-
-// Per point of `a`: does `b`, mapped by T_a_from_b, have a point within `distance` of it?
-std::vector<std::uint8_t> matched_points(const PointCloud& a, const PointCloud& b,
-                                         const Eigen::Isometry3d& T_a_from_b, double distance) {
-  const PreparedTarget target(b, target_options(1));
-  std::vector<Eigen::Vector3d> queries(a.size());
-  const Eigen::Isometry3d T_b_from_a = T_a_from_b.inverse();
-  for (std::size_t k = 0; k < a.size(); ++k) queries[k] = T_b_from_a * a.points[k];
-  std::vector<int> index;
-  std::vector<double> d2;
-  target.nearest(queries, &index, &d2, 1);
-  std::vector<std::uint8_t> matched(a.size());
-  for (std::size_t k = 0; k < a.size(); ++k) matched[k] = index[k] >= 0 && d2[k] <= distance * distance;
-  return matched;
 }
 
 std::size_t count_label(const std::vector<std::int32_t>& labels, std::int32_t part) {
@@ -257,102 +347,94 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   const double spacing = spacings[spacings.size() / 2];
   const double noise = noises[noises.size() / 2];
 
-  // 3. align every scan's base onto the reference. Each scan's dominant part is aligned
-  // first; the base is then the region of the reference that most scans' alignments agree on
-  // (a point-wise majority), and every scan is re-registered to that region alone, from the
-  // global pre-alignment of its remaining points where its own dominant part was the other one.
+  // 3. align every scan's dominant part onto the reference along a chain: each scan is
+  // registered to its neighbour towards the reference, where both the repositioning and the
+  // joint step are smallest (robust ICP from the identity and from the global pre-alignment,
+  // the larger fraction of points on the neighbour wins), then once more to the points of the
+  // neighbour that its own link put on the chained part, so that every link follows the same
+  // part; the poses compose along the chain. The chained part (the one that dominates the
+  // reference's first link) is the base.
   int n = static_cast<int>(scans.size());
-  std::vector<Eigen::Isometry3d> T_ref_from_base(n, Eigen::Isometry3d::Identity());
-  std::vector<double> overlap(n, 1.0);
   const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
+  std::vector<Eigen::Isometry3d> T_ref_from_base(n, Eigen::Isometry3d::Identity());
   {
-    const PreparedTarget reference(scans[r].cloud, target_options(1));
-    const PointCloud reference_sample = subsample(scans[r].cloud, 4 * kRegistrationPoints);
-    const std::vector<int> others = outward_order(n, r);
-    std::vector<std::vector<std::uint8_t>> explained(n);  // reference points matched by scan i
-    segmentation::parallel_for(static_cast<int>(others.size()), threads, [&](int o) {
-      const int i = others[o];
-      progress.scan("align", i, n, scans[i].file);
+    std::vector<PreparedTarget> targets;
+    targets.reserve(n);
+    for (int i = 0; i < n; ++i) targets.emplace_back(scans[i].cloud, target_options(threads));
+    const std::vector<int> order = outward_order(n, r);
+    auto link = [&](int i, int nb) {
       const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
-      // From the identity and from the global pre-alignment (the object may have been moved).
-      Fit fit = best_registration(source, reference, {Eigen::Isometry3d::Identity()}, match_distance);
-      fit = better_with_global(source, subsample(scans[i].cloud, 4 * kRegistrationPoints),
-                               reference, reference_sample, match_distance, fit);
-      T_ref_from_base[i] = fit.T_target_from_source;
-      overlap[i] = fit.score;
-      explained[i] = matched_points(scans[r].cloud, scans[i].cloud, T_ref_from_base[i],
-                                    match_distance);
+      const Fit fit = best_registration(source, targets[nb], {Eigen::Isometry3d::Identity()}, match_distance);
+      return better_with_global(source, subsample(scans[i].cloud, 4 * kRegistrationPoints), targets[nb],
+                                subsample(scans[nb].cloud, 4 * kRegistrationPoints), match_distance, fit);
+    };
+    // Also each scan straight onto the reference from the identity: the object may have been
+    // put back near its place each time, so that neighbours lie further apart than either
+    // lies from the reference.
+    std::vector<Fit> links(n), direct(n);
+    segmentation::parallel_for(static_cast<int>(order.size()), threads, [&](int o) {
+      const int i = order[o];
+      progress.scan("align", i, n, scans[i].file);
+      links[i] = link(i, towards_reference(i, r));
+      direct[i] = best_registration(subsample(scans[i].cloud, kRegistrationPoints), targets[r],
+                                    {Eigen::Isometry3d::Identity()}, match_distance);
     });
-    std::vector<int> votes(scans[r].cloud.size(), 0);
-    for (int i : others)
-      for (std::size_t k = 0; k < votes.size(); ++k) votes[k] += explained[i][k];
-    PointCloud base_region;
-    for (std::size_t k = 0; k < votes.size(); ++k)
-      if (2 * votes[k] > static_cast<int>(others.size())) {
-        base_region.points.push_back(scans[r].cloud.points[k]);
-        base_region.normals.push_back(scans[r].cloud.normals[k]);
+    std::vector<std::vector<std::uint8_t>> on_chain(n);  // each scan's points on the chained part
+    std::vector<char> placed(n, 0);
+    placed[r] = 1;
+    std::vector<std::string> apart;
+    for (int i : order) {
+      int nb = towards_reference(i, r);
+      while (!placed[nb]) nb = towards_reference(nb, r);  // skip scans left out
+      if (nb != towards_reference(i, r)) links[i] = link(i, nb);
+      if (links[i].score < kMinOverlapFraction) {
+        apart.push_back(scans[i].file + " (" + fmt(100 * std::max(0.0, links[i].score), 0) +
+                        "% of its points on " + scans[nb].file + ")");
+        continue;
       }
-    if (base_region.size() >= kMinBaseRegionFraction * scans[r].cloud.size()) {
-      const PreparedTarget base_target(base_region, target_options(1));
-      const PointCloud base_sample = subsample(base_region, 4 * kRegistrationPoints);
-      std::vector<std::uint8_t> in_base(votes.size());
-      for (std::size_t k = 0; k < votes.size(); ++k) in_base[k] = 2 * votes[k] > static_cast<int>(others.size());
-      segmentation::parallel_for(static_cast<int>(others.size()), threads, [&](int o) {
-        const int i = others[o];
-        std::size_t agree = 0, total = 0;
-        for (std::size_t k = 0; k < votes.size(); ++k) {
-          total += explained[i][k];
-          agree += explained[i][k] && in_base[k];
-        }
+      placed[i] = 1;
+      if (on_chain[nb].empty())  // the reference: the points its first link explains
+        on_chain[nb] = points_on(scans[nb].cloud, targets[i], links[i].T_target_from_source.inverse(),
+                                 match_distance);
+      Eigen::Isometry3d T_nb_from_i = links[i].T_target_from_source;
+      const PointCloud chained = part_points(scans[nb].cloud, on_chain[nb]);
+      if (chained.size() >= kMinScanPoints) {
+        const PreparedTarget part(chained, target_options(1));
         const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
-        Fit fit = best_registration(source, base_target, {T_ref_from_base[i]}, match_distance);
-        if (2 * agree < total) {
-          // Scan i aligned the other part: its points off that part hold the base.
-          const std::vector<std::uint8_t> on_other = matched_points(
-              scans[i].cloud, scans[r].cloud, T_ref_from_base[i].inverse(), match_distance);
-          PointCloud rest;
-          for (std::size_t k = 0; k < scans[i].cloud.size(); ++k)
-            if (!on_other[k]) {
-              rest.points.push_back(scans[i].cloud.points[k]);
-              rest.normals.push_back(scans[i].cloud.normals[k]);
-            }
-          if (rest.size() >= kMinScanPoints) {
-            fit.score = -1;  // the alignment of the other part does not count
-            fit = better_with_global(subsample(rest, kRegistrationPoints),
-                                     subsample(rest, 4 * kRegistrationPoints), base_target,
-                                     base_sample, match_distance, fit);
-          }
+        // From the link and from the direct alignment, each refined on the chained part.
+        Fit fit = best_registration(source, part, {T_nb_from_i}, match_distance);
+        if (nb != r) {
+          const Fit via_reference = best_registration(
+              source, part, {T_ref_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
+          if (via_reference.score > fit.score) fit = via_reference;
         }
-        T_ref_from_base[i] = fit.T_target_from_source;
-        overlap[i] = std::max(0.0, fit.score);
-      });
+        T_nb_from_i = fit.T_target_from_source;
+        on_chain[i] = points_on(scans[i].cloud, part, T_nb_from_i, match_distance);
+      } else {
+        on_chain[i] = points_on(scans[i].cloud, targets[nb], T_nb_from_i, match_distance);
+      }
+      T_ref_from_base[i] = T_ref_from_base[nb] * T_nb_from_i;
     }
-  }
-  std::vector<std::string> apart;
-  for (int i = 0; i < n; ++i)
-    if (overlap[i] < kMinOverlapFraction)
-      apart.push_back(scans[i].file + " (" + fmt(100 * overlap[i], 0) + "% of its points on " +
-                      scans[r].file + ")");
-  if (!apart.empty()) {
-    std::string list;
-    for (const auto& a : apart) list += (list.empty() ? "" : ", ") + a;
-    if (n - static_cast<int>(apart.size()) < 2)
-      throw NoResultError("the scans do not overlap the reference " + scans[r].file + ": " + list);
-    const std::string w = "skipped scans that do not overlap the reference " + scans[r].file + ": " + list;
-    progress.warn(w);
-    report.warnings.push_back(w);
-    std::vector<Scan> kept;
-    std::vector<Eigen::Isometry3d> kept_T;
-    const std::string ref_file = scans[r].file;
-    for (int i = 0; i < n; ++i) {
-      if (overlap[i] < kMinOverlapFraction) continue;
-      if (i == r) r = static_cast<int>(kept.size());
-      kept.push_back(std::move(scans[i]));
-      kept_T.push_back(T_ref_from_base[i]);
+    if (!apart.empty()) {
+      std::string list;
+      for (const auto& a : apart) list += (list.empty() ? "" : ", ") + a;
+      if (n - static_cast<int>(apart.size()) < 2)
+        throw NoResultError("the scans do not overlap each other: " + list);
+      const std::string w = "skipped scans that do not overlap their neighbouring scan: " + list;
+      progress.warn(w);
+      report.warnings.push_back(w);
+      std::vector<Scan> kept;
+      std::vector<Eigen::Isometry3d> kept_base;
+      for (int i = 0; i < n; ++i) {
+        if (!placed[i]) continue;
+        if (i == r) r = static_cast<int>(kept.size());
+        kept.push_back(std::move(scans[i]));
+        kept_base.push_back(T_ref_from_base[i]);
+      }
+      scans = std::move(kept);
+      T_ref_from_base = std::move(kept_base);
+      n = static_cast<int>(scans.size());
     }
-    scans = std::move(kept);
-    T_ref_from_base = std::move(kept_T);
-    n = static_cast<int>(scans.size());
   }
 
   // 4. segment by differencing against every other scan.
@@ -407,7 +489,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
       refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
       ScanLabels relabelled =
-          segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving, labels);
+          segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
       const double changed = changed_fraction(labels, relabelled);
       labels = std::move(relabelled);
       if (changed < kLabelsSettled) break;
@@ -438,16 +520,26 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     }
     progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
     joint = estimate_joint(poses, moving_centroid);
+    // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
+    const bool translates = joint.type == "prismatic";
     const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
-    if (!joint.determined || joint.angle_range_deg < no_motion_deg)
+    if (!joint.determined || (!translates && joint.angle_range_deg < no_motion_deg))
       no_joint = "no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
                  " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)";
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
+    if (no_joint.empty() && !joint.outlier_poses.empty()) {
+      std::string list;
+      for (int k : joint.outlier_poses) list += (list.empty() ? "" : ", ") + scans[order[k]].file;
+      const std::string w = "the joint does not explain the part poses of " + list +
+                            " (outliers, left out of the estimate)";
+      progress.warn(w);
+      report.warnings.push_back(w);
+    }
   }
   JointReport& jr = report.joint;
   if (no_joint.empty()) {
     jr.type = joint.type;
-    jr.has_axis = true;
+    jr.has_axis = joint.has_axis;
     jr.axis_base = jr.axis = joint.axis_base;
     jr.center_base = jr.point = joint.center_base;
     jr.axis_moving = joint.axis_moving;
@@ -456,7 +548,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     jr.uncertainty_axis_deg = joint.uncertainty_axis_deg;
     jr.uncertainty_point = joint.uncertainty_center;
     for (const auto& w : joint.warnings) report.warnings.push_back("estimate: " + w);
-    if (joint.angle_range_deg < kSmallJointRangeDeg) {
+    if (joint.type != "prismatic" && joint.angle_range_deg < kSmallJointRangeDeg) {
       const std::string w = "joint range only " + fmt(joint.angle_range_deg, 1) +
                             " deg: the axis is uncertain by " + fmt(joint.uncertainty_axis_deg) +
                             " deg (1 sigma), its point by " + fmt(joint.uncertainty_center, 6);

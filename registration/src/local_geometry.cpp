@@ -5,7 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "kd_tree.hpp"
+#include "geometry_on_tree.hpp"
 #include "parallel.hpp"
 
 namespace jointscan::registration {
@@ -32,7 +32,12 @@ std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& point
 
 double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, int max_samples) {
   if (points.size() < 2) return 0.0;
-  const KdTree tree(points);
+  return estimate_point_spacing(points, KdTree(points), max_samples);
+}
+
+double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
+                              int max_samples) {
+  if (points.size() < 2) return 0.0;
   const std::vector<Eigen::Vector3d> queries = every_nth(points, max_samples);
   const int k = std::min<int>(4, static_cast<int>(points.size()));
   std::vector<int> index;
@@ -100,8 +105,14 @@ double noise_from_plane_rms(const std::vector<double>& plane_rms, int k) {
 LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points, int k,
                                       const Eigen::Vector3d& viewpoint, int threads) {
   if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
+  return estimate_local_geometry(points, KdTree(points), k, viewpoint, threads);
+}
+
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
+                                      const KdTree& tree, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads) {
+  if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
   k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
-  const KdTree tree(points);
   LocalGeometry g;
   fit_planes(points, tree, points, k, viewpoint, threads, &g.normals, &g.plane_rms, &g.boundary);
   g.noise_sigma = noise_from_plane_rms(g.plane_rms, k);

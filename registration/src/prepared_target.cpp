@@ -1,8 +1,7 @@
 #include "jointscan/registration/prepared_target.hpp"
 
 #include "jointscan/errors.hpp"
-#include "jointscan/registration/local_geometry.hpp"
-#include "kd_tree.hpp"
+#include "geometry_on_tree.hpp"
 
 namespace jointscan::registration {
 
@@ -21,13 +20,14 @@ PreparedTarget::PreparedTarget(const PointCloud& target, const TargetOptions& op
     throw InputError("the target has " + std::to_string(target.size()) +
                      " points; registration needs at least 10");
   impl_ = std::make_unique<Impl>(target.points);
-  LocalGeometry g = estimate_local_geometry(target.points, options.normal_neighbours,
-                                            options.viewpoint, options.threads);
+  LocalGeometry g = estimate_local_geometry(target.points, impl_->tree,
+                                            options.normal_neighbours, options.viewpoint,
+                                            options.threads);
   impl_->normals = options.use_file_normals && target.has_normals() ? target.normals
                                                                     : std::move(g.normals);
   impl_->noise = g.noise_sigma;
   impl_->boundary = std::move(g.boundary);
-  impl_->spacing = estimate_point_spacing(target.points);
+  impl_->spacing = estimate_point_spacing(target.points, impl_->tree);
 }
 
 PreparedTarget::~PreparedTarget() = default;

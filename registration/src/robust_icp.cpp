@@ -17,7 +17,10 @@ namespace {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
-constexpr double kCutoff = 3.0;  // in units of c * sigma (Cauchy weight there: 0.1)
+// In units of c * sigma (Cauchy weight there: 0.2). Wider (3 c, 7.2 sigma for Cauchy) lets a
+// turned third of the points, matched at 5-7 sigma while the pose is still off, drag the
+// base of an articulated scan a few degrees.
+constexpr double kCutoff = 2.0;
 
 // Robust scale from the lower quartile of |d|: for Gaussian residuals the 25% quantile of |d|
 // is 0.3186 sigma. Unlike the MAD (50%) it stays a scale of the overlap when up to 3/4 of the

@@ -207,17 +207,15 @@ ScanLabels MotionSegmenter::label_from_base_alignment(
 
 ScanLabels MotionSegmenter::label_from_part_poses(
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
-    const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving, const ScanLabels& previous) const {
+    const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const {
   const int n = num_scans();
-  std::vector<std::unique_ptr<PointTree>> base_trees(n), moving_trees(n);
-  parallel_for(n, impl_->threads, [&](int j) {
-    base_trees[j] = std::make_unique<PointTree>(impl_->scans[j], &previous[j], kBase);
-    moving_trees[j] = std::make_unique<PointTree>(impl_->scans[j], &previous[j], kMoving);
-  });
+  std::vector<std::unique_ptr<PointTree>> trees(n);
+  parallel_for(n, impl_->threads,
+               [&](int j) { trees[j] = std::make_unique<PointTree>(impl_->scans[j], nullptr, 0); });
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
-    const Votes vb = impl_->vote(i, T_ref_from_scan_base, base_trees);
-    const Votes vm = impl_->vote(i, T_ref_from_scan_moving, moving_trees);
+    const Votes vb = impl_->vote(i, T_ref_from_scan_base, trees);
+    const Votes vm = impl_->vote(i, T_ref_from_scan_moving, trees);
     std::vector<std::int32_t> decided(vb.support.size(), kUndecided);
     for (std::size_t k = 0; k < decided.size(); ++k) {
       const int score_base = vb.support[k] - vb.contra[k];

@@ -108,6 +108,10 @@ struct JointFitOptions {
   bool estimate_noise = true;
   int max_noise_rounds = 8;
   bool robust = true;  // Cauchy loss during the fit, outliers dropped for the final solve
+  // Evaluate the Fisher information at the optimum for noise_estimate, noise_estimable and
+  // uncertainty (else noise_estimate and uncertainty keep their defaults, and noise_estimable
+  // tells the last re-estimation of `noise`, if any: a candidate only scored by BIC needs none).
+  bool covariance = true;
 };
 
 // What every fit starts from: the paper's closed-form revolute joint (paper_estimator.hpp)

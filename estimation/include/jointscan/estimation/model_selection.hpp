@@ -12,7 +12,43 @@
 // with that noise and scored
 //   BIC = sum_i min(s_i, outlier_cost(N)) + k ln(6N)
 // (s_i the whitened squared residual of pose i, an unexplained pose costs its own 6 free pose
-// parameters, k of joint_models.hpp, 6N scalar observations). The lowest BIC wins.
+// parameters, k of joint_models.hpp, 6N scalar observations).
+//
+// The lowest BIC, W, wins only if its extra freedoms are both significant and physically
+// non-negligible:
+// 1. Significant: against every type S nested in W (joint_type_contains) with fewer
+//    parameters, the likelihood-ratio statistic must reach the 3-sigma level,
+//      chi2(S) - chi2(W) >= q_0.9973(chi^2 with k_W - k_S dof)   (Wilson-Hilferty);
+//    else the lowest-BIC such S replaces W (repeated). For one extra parameter (the pitch of
+//    helical over revolute) this asks chi^2 to drop by 9 rather than BIC's ln 6N (5.7 at
+//    N = 50, where BIC alone takes a revolute joint for helical 1.7% of the time); for the
+//    types that add per-pose freedoms BIC's penalty is the stricter one and this changes
+//    nothing.
+// 2. Non-negligible: if a type with fewer parameters already explains the motion to a
+//    physically negligible misfit, the simplest such type wins. BIC's evidence assumes N
+//    independent residuals; a real tracker's noise is heavy-tailed and correlated in time (and
+//    real mechanisms droop and wobble), so a small systematic deviation, e.g. a few millimetres
+//    of drift along a door's axis or a drawer tilting by 2 degrees, buys a chi^2 gain that BIC
+//    and the test above take for a pitch or a rotation. The misfit of candidate S is measured
+//    on the poses the BIC winner W counts as inliers (I, so that S cannot shed poses it fails
+//    to explain) as the RMS displacement of the points of a body the size of the motion,
+//   misfit(S) = sqrt( mean_{i in I} |t_res_i|^2 + L^2 mean_{i in I} |rot_res_i|^2 ),
+//   L = sqrt( mean_{i in I} |t_i - mean t|^2 )      (spread of A's origin in B: the motion's size)
+// (a rotation error e, in radians, moves a point at distance L by e L), and S is adequate when
+//   misfit(S) <= kNegligibleMisfit L,   kNegligibleMisfit = 0.05.
+// The winner is the adequate type with the fewest parameters k if it has fewer than the type
+// left by 1. The 5% tolerance sits between what the real kitchen logs leave (0.8-2.8% of the
+// motion for the revolute fit of a door, 1.3-1.7% for the prismatic fit of a drawer, against
+// 35-65% for a prismatic fit of a door) and what a wrong simpler type leaves on the simulated
+// sequences of the type-selection study (30 degrees, 50 mm, 50 poses, 1 degree / 1 mm: 8.6%
+// and more for a revolute fit of a helical motion whose travel is small beside a 200 mm lever
+// arm, 14% and more for every other pair). It only ever simplifies: when the motion is at the
+// noise level (misfit of the right type comparable with L), no type is adequate and BIC
+// decides alone.
+//
+// The winner is finally refitted as fit_joint() fits it alone: with its own noise estimate
+// unless the noise is given (a type chosen for a negligible misfit takes that misfit as
+// noise, so that its outliers are the poses it does not explain), and with its covariance.
 #include <vector>
 
 #include "jointscan/estimation/joint_models.hpp"
@@ -26,13 +62,23 @@ struct JointSelectionOptions {
   std::vector<JointType> types{kAllJointTypes.begin(), kAllJointTypes.end()};
   // Known sensor noise (both entries > 0): used as the shared noise instead of estimating it.
   NoiseLevel noise;
+  // Candidates fitted in parallel (0: all cores); the result does not depend on it.
+  int threads = 0;
 };
+
+// Fraction of the motion's size below which a simpler type's misfit is negligible (above).
+inline constexpr double kNegligibleMisfit = 0.05;
 
 struct JointSelection {
   std::vector<JointFit> candidates;  // in options.types order, scored with `noise`
-  int winner = -1;                   // index into candidates
+  // misfit(S) / L of each candidate (above), on the BIC winner's inliers; infinite when L = 0.
+  std::vector<double> relative_misfit;
+  int bic_winner = -1;               // index of the lowest BIC
+  int winner = -1;                   // index into candidates: the selected type (above), fitted
+                                     // with its covariance (the others without)
   NoiseLevel noise;                  // the shared noise
-  const JointFit& best() const { return candidates.at(winner); }
+  JointFit selected;                 // candidates[winner] refitted with its own noise (above)
+  const JointFit& best() const { return selected; }
 };
 
 // Needs at least 3 poses with finite entries and a non-empty type list.

@@ -1,6 +1,8 @@
 #pragma once
 // The joint from the relative part poses: the one place the pipeline calls the estimation
-// library, so switching estimators is a change here only.
+// library, so switching estimators is a change here only. The joint type is selected by BIC
+// over the SE(3) maximum-likelihood fits of every lower-pair type (model_selection.hpp); the
+// paper's closed form (paper_estimator.hpp) decides whether the motion determines a joint at all.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -12,12 +14,19 @@ namespace jointscan::pipeline {
 struct JointEstimate {
   bool determined = false;  // false: the motion cannot determine a joint (type rigid)
   std::string type = "rigid";
+  // Whether axis_* hold a line: the axis (revolute, helical, cylindrical), the translation
+  // direction (prismatic) or the plane normal (planar); false for rigid and spherical.
+  bool has_axis = false;
   Eigen::Vector3d axis_moving = Eigen::Vector3d::Zero(), axis_base = Eigen::Vector3d::Zero();
+  // A point of the axis (the one nearest the reference point), or the ball center (spherical).
   Eigen::Vector3d center_moving = Eigen::Vector3d::Zero(), center_base = Eigen::Vector3d::Zero();
-  std::vector<double> angles_deg;  // per pose, relative to pose 0, about axis_base
-  double angle_range_deg = 0;
-  double rotation_noise_deg = 0;   // per-axis rotation noise seen in the residuals
+  std::vector<double> angles_deg;     // per pose, relative to pose 0, about axis_base
+  std::vector<double> displacements;  // per pose, relative to pose 0, along axis_base
+  double angle_range_deg = 0;         // max - min of angles_deg
+  double displacement_range = 0;      // max - min of displacements
+  double rotation_noise_deg = 0;      // per-axis rotation noise seen in the residuals
   double uncertainty_axis_deg = 0, uncertainty_center = 0;  // 1-sigma
+  std::vector<int> outlier_poses;     // indices of poses the joint does not explain
   std::vector<std::string> warnings;
 };
 

@@ -5,11 +5,14 @@
 // Stages (method.md, real-object pipeline):
 //   1. read     every *.ply of the folder; unreadable scans are skipped with a warning.
 //   2. geometry point spacing, normals and sensor noise of each scan: every length scale.
-//   3. align    each scan onto the reference with the robust ICP (from the identity and from
-//               a global FPFH/RANSAC pre-alignment; the larger fraction of points landing on
-//               the reference wins), so that each scan's dominant part aligns; the base is the
-//               region of the reference most scans agree on, and every scan is re-registered
-//               to that region alone.
+//   3. align    the dominant part along a chain of neighbouring scans: each scan onto its
+//               neighbour towards the reference with the robust ICP (from the identity and
+//               from a global FPFH/RANSAC pre-alignment; the larger fraction of points landing
+//               on the neighbour wins), then onto the neighbour's points of the chained part
+//               from that link and from the scan's direct alignment to the reference; the
+//               poses compose along the chain. The chained part is the base. Every registration
+//               ends with a search for the pose of greatest overlap (robust ICP alone slides
+//               along planes) and the ICP once more from there.
 //   4. segment  differencing with free-space visibility over all scan pairs (segmentation/).
 //   5. track    the moving part across scans (robust ICP on its points against the model
 //               merged so far, started from the neighbouring scan's joint motion); then

@@ -31,7 +31,7 @@ class PreparedTarget {
   double noise_sigma() const;    // LocalGeometry::noise_sigma of the points
 
   // Index of the nearest target point to each query point and the squared distance to it,
-  // computed with `threads` threads (FLANN exact k-d tree search).
+  // computed with `threads` threads (exact FLANN k-d tree search).
   void nearest(const std::vector<Eigen::Vector3d>& queries, std::vector<int>* index,
                std::vector<double>* squared_distance, int threads) const;
 

@@ -9,7 +9,7 @@
 // signed by the side of n. It is the point-to-plane distance where T p lies over the sampled
 // surface and grows like the point-to-point distance where it does not (beyond a scan's edge,
 // moved parts), so those points lose weight. Weight w = robust_weight(kernel, d, sigma); in
-// the iterations (not in the reported weights) w = 0 beyond |d| > 3 c sigma, c the kernel's
+// the iterations (not in the reported weights) w = 0 beyond |d| > 2 c sigma, c the kernel's
 // constant, so that the long tails of Cauchy/Huber do not let a moved part bias the pose,
 // and for pairs whose target point lies on the target's edge (PreparedTarget::boundary).
 // Each iteration solves the 6x6 normal equations of sum w (n.(Tp - q))^2 (point-to-plane,

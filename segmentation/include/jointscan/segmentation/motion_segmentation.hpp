@@ -4,7 +4,7 @@
 //
 // Evidence of point p of scan i against scan j under a hypothesis h (p moves with the base,
 // or with the moving part), with q = T_j_from_i^h p:
-//   support_h += 1  when q lies on scan j's surface of part h: nearest neighbour x within
+//   support_h += 1  when q lies on scan j's surface: nearest neighbour x within
 //                   `surface_tolerance` along x's normal (and within that plus 2 point
 //                   spacings in all), i.e. j saw p where h puts it;
 //   contra_h  += 1  when q lies in scan j's free space: j's ray through q saw something
@@ -52,12 +52,12 @@ class MotionSegmenter {
   ScanLabels label_from_base_alignment(const std::vector<Eigen::Isometry3d>& T_ref_from_scan) const;
 
   // Relabelling once both parts are tracked (T_ref_from_scan_{base,moving}[i] maps scan i's
-  // base / moving part onto the reference): each hypothesis is tested against the other scans'
-  // points of that part in `previous`; the label is the hypothesis with the larger
-  // support - contra, undecided on a tie, then regularised.
+  // base / moving part onto the reference): each hypothesis is tested against every point of
+  // the other scans (not only those of that part so far, so that an early mislabelling, e.g.
+  // of a plate turning within its own plane, does not confirm itself); the label is the
+  // hypothesis with the larger support - contra, undecided on a tie, then regularised.
   ScanLabels label_from_part_poses(const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
-                                   const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving,
-                                   const ScanLabels& previous) const;
+                                   const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const;
 
  private:
   struct Impl;
