@@ -71,6 +71,10 @@ JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_movin
   const JointFit& fit = selection.best();
   out.type = joint_type_name(fit.type);
   out.determined = fit.type != JointType::rigid;
+  if (!out.determined) {
+    // Rigid explains the poses as well as any joint: the turn is the paper's measure of it.
+    out.angle_range_deg = paper.diagnostics.angle_range_deg;
+  }
   out.has_axis = fit.type != JointType::rigid && fit.type != JointType::spherical;
   out.rotation_noise_deg = selection.noise.rotation_rad * kDegPerRad;
   out.axis_moving = fit.axis_a;

@@ -523,7 +523,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
     const bool translates = joint.type == "prismatic";
     const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
-    if (!joint.determined || (!translates && joint.angle_range_deg < no_motion_deg))
+    if (!joint.determined)
+      no_joint = "no joint motion: a rigid motion explains the part poses as well as any joint "
+                 "(the moving part turns by " + fmt(joint.angle_range_deg) +
+                 " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)";
+    else if (!translates && joint.angle_range_deg < no_motion_deg)
       no_joint = "no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
                  " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)";
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
