@@ -115,6 +115,24 @@ ceres::Solver::Options solver_options() {
   return o;
 }
 
+// The solve of every iterative model, in two passes: the active poses fit every parameter
+// (with the robust loss if asked), then each other pose only its own joint variables, with the
+// globals held by `configure`. `add_block(problem, i, robust)` adds pose i's residual;
+// `configure(problem, globals_held)` sets the manifolds and constant blocks of a pass.
+template <class AddBlock, class Configure>
+void solve_inliers_then_others(const std::vector<bool>& active, bool robust, AddBlock add_block,
+                               Configure configure) {
+  for (bool inliers : {true, false}) {
+    ceres::Problem problem;
+    for (std::size_t i = 0; i < active.size(); ++i)
+      if (active[i] == inliers) add_block(&problem, static_cast<int>(i), robust && inliers);
+    if (problem.NumResidualBlocks() == 0) continue;
+    configure(&problem, !inliers);
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options(), &problem, &summary);
+  }
+}
+
 double cauchy_scale(JointType type) { return outlier_threshold(type); }
 
 // Gauss-Newton information of a fit with one residual block per pose (3 rotation rows, then
@@ -459,16 +477,9 @@ class AxisModel final : public Model {
   void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
     reanchor();
     noise_ = noise;
-    for (bool inliers : {true, false}) {
-      // Active poses fit everything; the others then only their own joint variables.
-      ceres::Problem problem;
-      for (std::size_t i = 0; i < poses_.size(); ++i)
-        if (active[i] == inliers) add_block(&problem, static_cast<int>(i), robust && inliers);
-      if (problem.NumResidualBlocks() == 0) continue;
-      configure(&problem, !inliers);
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_options(), &problem, &summary);
-    }
+    solve_inliers_then_others(
+        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        [this](ceres::Problem* problem, bool globals_held) { configure(problem, globals_held); });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {
@@ -666,16 +677,12 @@ class PlanarModel final : public Model {
   void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
     reanchor();
     noise_ = noise;
-    for (bool inliers : {true, false}) {
-      ceres::Problem problem;
-      for (std::size_t i = 0; i < poses_.size(); ++i)
-        if (active[i] == inliers) add_block(&problem, i, robust && inliers);
-      if (problem.NumResidualBlocks() == 0) continue;
-      if (!inliers)
-        for (double* b : {p_, q_, &h_}) problem.SetParameterBlockConstant(b);
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_options(), &problem, &summary);
-    }
+    solve_inliers_then_others(
+        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        [this](ceres::Problem* problem, bool globals_held) {
+          if (globals_held)
+            for (double* b : {p_, q_, &h_}) problem->SetParameterBlockConstant(b);
+        });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {
@@ -789,18 +796,12 @@ class SphericalModel final : public Model {
     reanchor();
     noise_ = noise;
     // The active poses fit the centers; the others then only their own rotation.
-    for (bool inliers : {true, false}) {
-      ceres::Problem problem;
-      for (std::size_t i = 0; i < poses_.size(); ++i)
-        if (active[i] == inliers) add_block(&problem, i, robust && inliers);
-      if (problem.NumResidualBlocks() == 0) continue;
-      if (!inliers) {
-        problem.SetParameterBlockConstant(ca_);
-        problem.SetParameterBlockConstant(cb_);
-      }
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver_options(), &problem, &summary);
-    }
+    solve_inliers_then_others(
+        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        [this](ceres::Problem* problem, bool globals_held) {
+          if (globals_held)
+            for (double* b : {ca_, cb_}) problem->SetParameterBlockConstant(b);
+        });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {

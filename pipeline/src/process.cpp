@@ -65,33 +65,34 @@ struct Scan {
   double spacing = 0, noise = 0;
 };
 
-// Scan i's points of one part (with normals), in its own frame.
-PointCloud part_points(const PointCloud& cloud, const std::vector<std::int32_t>& labels,
-                       std::int32_t part) {
+// The points (with normals) of `cloud` whose index passes `keep`, in its own frame.
+template <class Keep>
+PointCloud points_where(const PointCloud& cloud, Keep keep) {
   PointCloud out;
   for (std::size_t k = 0; k < cloud.size(); ++k) {
-    if (labels[k] != part) continue;
+    if (!keep(k)) continue;
     out.points.push_back(cloud.points[k]);
     out.normals.push_back(cloud.normals[k]);
   }
   return out;
+}
+
+// Scan i's points of one part.
+PointCloud part_points(const PointCloud& cloud, const std::vector<std::int32_t>& labels,
+                       std::int32_t part) {
+  return points_where(cloud, [&](std::size_t k) { return labels[k] == part; });
 }
 
 // Every k-th point (with its normal), k chosen so that at most `max_points` remain.
 PointCloud subsample(const PointCloud& cloud, std::size_t max_points) {
   const std::size_t stride = (cloud.size() + max_points - 1) / std::max<std::size_t>(1, max_points);
   if (stride <= 1) return cloud;
-  PointCloud out;
-  for (std::size_t k = 0; k < cloud.size(); k += stride) {
-    out.points.push_back(cloud.points[k]);
-    out.normals.push_back(cloud.normals[k]);
-  }
-  return out;
+  return points_where(cloud, [&](std::size_t k) { return k % stride == 0; });
 }
 
+// The points where `mask` is set (points_on's masks).
 PointCloud part_points(const PointCloud& cloud, const std::vector<std::uint8_t>& mask) {
-  std::vector<std::int32_t> labels(mask.begin(), mask.end());
-  return part_points(cloud, labels, 1);
+  return points_where(cloud, [&](std::size_t k) { return mask[k] == 1; });
 }
 
 void append_points(PointCloud& model, const PointCloud& part, const Eigen::Isometry3d& T) {

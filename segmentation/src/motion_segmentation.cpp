@@ -21,33 +21,27 @@ constexpr int kGraphNeighbours = 8;
 constexpr std::int32_t kUndecided = -1;
 constexpr std::size_t kMinTreePoints = 10;  // PreparedTarget's minimum
 
-// Nearest-neighbour search over a subset of one scan's points (all of them, or one part's),
-// through the registration library's prepared target (the scan's own normals are kept).
+// Nearest-neighbour search over one scan's points, through the registration library's
+// prepared target (the scan's own normals are kept).
 struct PointTree {
-  std::unique_ptr<registration::PreparedTarget> target;  // null when the subset is too small
-  std::vector<int> scan_index;                            // subset position -> index in the scan
+  std::unique_ptr<registration::PreparedTarget> target;  // null when the scan is too small
 
-  PointTree(const ScanGeometry& scan, const std::vector<std::int32_t>* labels, std::int32_t want) {
-    PointCloud subset;
-    for (std::size_t k = 0; k < scan.points.size(); ++k) {
-      if (labels && (*labels)[k] != want) continue;
-      subset.points.push_back(scan.points[k]);
-      subset.normals.push_back(scan.normals[k]);
-      scan_index.push_back(static_cast<int>(k));
-    }
-    if (subset.size() < kMinTreePoints) return;
+  explicit PointTree(const ScanGeometry& scan) {
+    if (scan.points.size() < kMinTreePoints) return;
+    PointCloud cloud;
+    cloud.points = scan.points;
+    cloud.normals = scan.normals;
     registration::TargetOptions options;
     options.threads = 1;
-    target = std::make_unique<registration::PreparedTarget>(subset, options);
+    target = std::make_unique<registration::PreparedTarget>(cloud, options);
   }
 
-  // Per query, the index in the scan of its nearest point, or -1 when the subset is empty.
+  // Per query, the index of its nearest point, or -1 when the scan has too few points.
   std::vector<int> nearest(const std::vector<Eigen::Vector3d>& queries) const {
     std::vector<int> index(queries.size(), -1);
     if (!target) return index;
     std::vector<double> d2;
     target->nearest(queries, &index, &d2, 1);
-    for (int& k : index) k = k >= 0 ? scan_index[k] : -1;
     return index;
   }
 };
@@ -64,12 +58,12 @@ struct MotionSegmenter::Impl {
   SegmentationScale scale;
   int threads = 1;
   std::vector<ViewDepthMap> views;
+  std::vector<std::unique_ptr<PointTree>> trees;  // one per scan, all its points
   std::vector<std::vector<std::array<int, kGraphNeighbours>>> graph;  // -1 = no edge
 
   // Votes of scan i's points under one hypothesis: T_ref_from[k] maps scan k's part onto the
-  // reference; trees[j] holds scan j's points of that part.
-  Votes vote(int i, const std::vector<Eigen::Isometry3d>& T_ref_from,
-             const std::vector<std::unique_ptr<PointTree>>& trees) const {
+  // reference (each hypothesis is tested against all points of the other scans).
+  Votes vote(int i, const std::vector<Eigen::Isometry3d>& T_ref_from) const {
     const ScanGeometry& si = scans[i];
     Votes votes(si.points.size());
     const double tol = scale.surface_tolerance;
@@ -157,6 +151,9 @@ MotionSegmenter::MotionSegmenter(std::vector<ScanGeometry> scans, const Segmenta
   const int n = static_cast<int>(impl_->scans.size());
   impl_->views.reserve(n);
   for (const auto& s : impl_->scans) impl_->views.emplace_back(s.points, scale.point_spacing);
+  impl_->trees.resize(n);
+  parallel_for(n, threads,
+               [&](int j) { impl_->trees[j] = std::make_unique<PointTree>(impl_->scans[j]); });
   impl_->graph.resize(n);
   const double max_edge2 = std::pow(3.0 * scale.point_spacing, 2);
   parallel_for(n, threads, [&](int i) {
@@ -189,12 +186,9 @@ const ScanGeometry& MotionSegmenter::scan(int i) const { return impl_->scans[i];
 ScanLabels MotionSegmenter::label_from_base_alignment(
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan) const {
   const int n = num_scans();
-  std::vector<std::unique_ptr<PointTree>> trees(n);
-  parallel_for(n, impl_->threads,
-               [&](int j) { trees[j] = std::make_unique<PointTree>(impl_->scans[j], nullptr, 0); });
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
-    const Votes v = impl_->vote(i, T_ref_from_scan, trees);
+    const Votes v = impl_->vote(i, T_ref_from_scan);
     std::vector<std::int32_t> decided(v.support.size(), kUndecided);
     for (std::size_t k = 0; k < decided.size(); ++k) {
       if (v.contra[k] > v.support[k]) decided[k] = kMoving;
@@ -209,13 +203,10 @@ ScanLabels MotionSegmenter::label_from_part_poses(
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const {
   const int n = num_scans();
-  std::vector<std::unique_ptr<PointTree>> trees(n);
-  parallel_for(n, impl_->threads,
-               [&](int j) { trees[j] = std::make_unique<PointTree>(impl_->scans[j], nullptr, 0); });
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
-    const Votes vb = impl_->vote(i, T_ref_from_scan_base, trees);
-    const Votes vm = impl_->vote(i, T_ref_from_scan_moving, trees);
+    const Votes vb = impl_->vote(i, T_ref_from_scan_base);
+    const Votes vm = impl_->vote(i, T_ref_from_scan_moving);
     std::vector<std::int32_t> decided(vb.support.size(), kUndecided);
     for (std::size_t k = 0; k < decided.size(); ++k) {
       const int score_base = vb.support[k] - vb.contra[k];
