@@ -8,4 +8,4 @@ target_include_directories(jointscan_segmentation PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_include_directories(jointscan_segmentation SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_segmentation
   PUBLIC jointscan_registration Eigen3::Eigen Threads::Threads
-  PRIVATE ${PCL_LIBRARIES})
+  PRIVATE ${PCL_KDTREE_LIBRARIES})

@@ -1,4 +1,7 @@
-// The one place PCL's surface module is instantiated (greedy projection triangulation).
+// The one place PCL's greedy projection triangulation is instantiated. It is compiled here from
+// PCL's headers (PCL_NO_PRECOMPILE) rather than linked from libpcl_surface, which would pull
+// some 17 VTK libraries into every `jointscan` start-up (~45 ms, most of a `register` run).
+#define PCL_NO_PRECOMPILE
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/gp3.h>
