@@ -140,15 +140,18 @@ void apply_selection(nlohmann::json& j, const JointSelection& sel) {
                       {"chi2", c.chi2},
                       {"num_parameters", c.num_parameters},
                       {"num_outliers", c.num_outliers},
+                      {"rejected", static_cast<bool>(sel.rejected[k])},
                       {"relative_misfit", std::isfinite(sel.relative_misfit[k]) ? nlohmann::json(sel.relative_misfit[k])
                                                                                 : nlohmann::json()}});
   }
   j["models"] = models;
   j["selection"] = {{"lowest_score", joint_type_name(sel.candidates[sel.bic_winner].type)},
                     {"rule",
-                     "lowest BIC, unless its extra freedoms are not significant at 3 sigma against a "
-                     "nested type, or a type with fewer parameters leaves a misfit (relative_misfit) "
-                     "of at most 5% of the motion"}};
+                     "lowest BIC among the types not rejected (rejected: a type containing it "
+                     "gave a noise estimate that a maximal type's residuals reject as too large, "
+                     "so it does not hold the motion), unless its extra freedoms are not "
+                     "significant at 3 sigma against a nested type, or a type with fewer "
+                     "parameters leaves a misfit (relative_misfit) of at most 5% of the motion"}};
 }
 
 void print_text(const nlohmann::json& j, const std::string& path) {

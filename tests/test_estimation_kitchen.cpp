@@ -25,8 +25,9 @@ using namespace jointscan;
 namespace {
 
 constexpr double kDoorTurnDeg = 10.0, kDrawerTurnDeg = 5.0;
-// Issue 3 asks for 2 degrees; two doors miss it (see the report printed below and the closing
-// note of issue 3), so this is what the estimator is held to now.
+// Issue 3 asks for 2 degrees; one door misses it (M2U00389, 2.7 degrees: its orientations turn
+// about an axis 2.95 degrees from the plane of its positions, and the fit follows the
+// orientations; see the report printed below), so this is what the estimator is held to now.
 constexpr double kAxisToleranceDeg = 3.0;
 
 double quantile(std::vector<double> v, double q) {

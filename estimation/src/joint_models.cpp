@@ -80,26 +80,30 @@ class Model {
   // Revolute family: 1-sigma from `info` (information() at the optimum; others: zeros).
   virtual void uncertainty(const Information& info, const std::vector<bool>& active,
                            JointFit* fit) const {}
+  // JointFitOptions::chi2_tolerance of the iterative solves.
+  double chi2_tolerance = 0.01;
 };
 
 // Every cost here is chi^2 / 2 of whitened residuals, so an absolute tolerance has a fixed
-// meaning: an iteration that lowers chi^2 by less than 0.01 ends the solve. That moves the
-// parameters by a small fraction of their standard error and BIC (penalty ln 6N per parameter)
-// by nothing; Ceres's relative tolerances would instead keep a fit of hundreds of poses
-// crawling along a direction the data hardly determine (the spherical center of a revolute
-// motion, the axis of a motionless one).
+// meaning: an iteration that lowers chi^2 by less than JointFitOptions::chi2_tolerance (0.01)
+// ends the solve. That moves the parameters by a small fraction of their standard error and
+// BIC (penalty ln 6N per parameter) by nothing; Ceres's relative tolerances would instead keep
+// a fit of hundreds of poses crawling along a direction the data hardly determine (the
+// spherical center of a revolute motion, the axis of a motionless one).
 class Chi2Tolerance final : public ceres::IterationCallback {
  public:
+  explicit Chi2Tolerance(double chi2_tolerance) : cost_tolerance_(0.5 * chi2_tolerance) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
-    constexpr double kCostTolerance = 0.005;  // chi^2 / 2
     const bool converged =
-        summary.iteration > 0 && summary.step_is_successful && summary.cost_change < kCostTolerance;
+        summary.iteration > 0 && summary.step_is_successful && summary.cost_change < cost_tolerance_;
     return converged ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
   }
+
+ private:
+  double cost_tolerance_;  // chi^2 / 2
 };
 
-ceres::Solver::Options solver_options() {
-  static Chi2Tolerance chi2_tolerance;  // stateless
+ceres::Solver::Options solver_options(Chi2Tolerance* chi2_tolerance) {
   ceres::Solver::Options o;
   // Sparse Cholesky of the arrow-shaped normal equations (per-pose joint variables, a few
   // globals): 12-18% less work than Ceres's generic (unspecialised) dense Schur elimination for
@@ -109,7 +113,7 @@ ceres::Solver::Options solver_options() {
   o.function_tolerance = 1e-9;
   o.gradient_tolerance = 1e-12;
   o.parameter_tolerance = 1e-10;
-  o.callbacks.push_back(&chi2_tolerance);
+  o.callbacks.push_back(chi2_tolerance);
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
   return o;
@@ -120,8 +124,9 @@ ceres::Solver::Options solver_options() {
 // globals held by `configure`. `add_block(problem, i, robust)` adds pose i's residual;
 // `configure(problem, globals_held)` sets the manifolds and constant blocks of a pass.
 template <class AddBlock, class Configure>
-void solve_inliers_then_others(const std::vector<bool>& active, bool robust, AddBlock add_block,
-                               Configure configure) {
+void solve_inliers_then_others(const std::vector<bool>& active, bool robust, double chi2_tolerance,
+                               AddBlock add_block, Configure configure) {
+  Chi2Tolerance tolerance(chi2_tolerance);
   for (bool inliers : {true, false}) {
     ceres::Problem problem;
     for (std::size_t i = 0; i < active.size(); ++i)
@@ -129,7 +134,7 @@ void solve_inliers_then_others(const std::vector<bool>& active, bool robust, Add
     if (problem.NumResidualBlocks() == 0) continue;
     configure(&problem, !inliers);
     ceres::Solver::Summary summary;
-    ceres::Solve(solver_options(), &problem, &summary);
+    ceres::Solve(solver_options(&tolerance), &problem, &summary);
   }
 }
 
@@ -142,6 +147,8 @@ struct Information {
   Eigen::MatrixXd covariance;  // of the globals: inverse of the Schur complement
   double hat_rotation = 0;     // trace of the hat matrix J (J^T J)^-1 J^T over rotation rows
   double hat_translation = 0;  // ... over translation rows
+  // REML Fisher information of (log sigma_r^2, log sigma_t^2) (joint_models.hpp).
+  Eigen::Matrix2d noise_information = Eigen::Matrix2d::Zero();
 };
 
 // One pose's whitened Jacobian: the free (tangent) columns of the globals and of its joint
@@ -198,12 +205,34 @@ bool schur_information(const std::vector<bool>& active, const std::function<Pose
   info->covariance = S.completeOrthogonalDecomposition().pseudoInverse();
   info->hat_rotation = info->hat_translation = 0;
   // Hat block of pose i: P_i + Jg_i C Jg_i^T (orthogonal split of the column space).
+  // REML information I_ab = 1/2 tr(M D_a M D_b) of the residual projection
+  // M = blockdiag(Q_i) - G C G^T (Q_i = I - P_i, G the stacked projected Jg_i, D_a the rows of
+  // part a): 1/2 [sum_i tr(Q_i D_a Q_i D_b) - sum_i tr(C G_i^T (D_a Q_i D_b + D_b Q_i D_a) G_i)
+  //              + tr(C S_a C S_b)],  S_a = sum_i G_i^T D_a G_i.
+  Eigen::Matrix2d& I = info->noise_information;
+  I.setZero();
+  const int num_rows = static_cast<int>(J[0].global.rows());
+  const int start_row[2] = {0, 3}, part_size[2] = {3, num_rows - 3};
+  Eigen::MatrixXd S_part[2];
+  for (Eigen::MatrixXd& Sa : S_part) Sa = Eigen::MatrixXd::Zero(num_global, num_global);
   for (const PoseJacobian& b : J) {
     const Eigen::MatrixXd H = b.latent + b.global * info->covariance * b.global.transpose();
-    const int rows = static_cast<int>(H.rows());
     info->hat_rotation += H.topLeftCorner(3, 3).trace();
-    info->hat_translation += H.bottomRightCorner(rows - 3, rows - 3).trace();
+    info->hat_translation += H.bottomRightCorner(num_rows - 3, num_rows - 3).trace();
+    const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(num_rows, num_rows) - b.latent;
+    for (int a = 0; a < 2; ++a) {
+      const auto Ga = b.global.middleRows(start_row[a], part_size[a]);
+      S_part[a] += Ga.transpose() * Ga;
+      for (int c = a; c < 2; ++c) {
+        const auto Qac = Q.block(start_row[a], start_row[c], part_size[a], part_size[c]);
+        const auto Gc = b.global.middleRows(start_row[c], part_size[c]);
+        I(a, c) += 0.5 * (Qac.squaredNorm() - 2.0 * (info->covariance * Ga.transpose() * Qac * Gc).trace());
+      }
+    }
   }
+  for (int a = 0; a < 2; ++a)
+    for (int c = a; c < 2; ++c) I(a, c) += 0.5 * (info->covariance * S_part[a] * info->covariance * S_part[c]).trace();
+  I(1, 0) = I(0, 1);
   return true;
 }
 
@@ -478,7 +507,7 @@ class AxisModel final : public Model {
     reanchor();
     noise_ = noise;
     solve_inliers_then_others(
-        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
         [this](ceres::Problem* problem, bool globals_held) { configure(problem, globals_held); });
   }
 
@@ -678,7 +707,7 @@ class PlanarModel final : public Model {
     reanchor();
     noise_ = noise;
     solve_inliers_then_others(
-        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
         [this](ceres::Problem* problem, bool globals_held) {
           if (globals_held)
             for (double* b : {p_, q_, &h_}) problem->SetParameterBlockConstant(b);
@@ -797,7 +826,7 @@ class SphericalModel final : public Model {
     noise_ = noise;
     // The active poses fit the centers; the others then only their own rotation.
     solve_inliers_then_others(
-        active, robust, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
+        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
         [this](ceres::Problem* problem, bool globals_held) {
           if (globals_held)
             for (double* b : {ca_, cb_}) problem->SetParameterBlockConstant(b);
@@ -877,6 +906,7 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
   const int n = static_cast<int>(poses.size());
   std::vector<bool> active;
   std::unique_ptr<Model> model = make_model(type, poses, fit_start, previous, &active);
+  model->chi2_tolerance = options.chi2_tolerance;
   NoiseLevel noise = options.noise;
   const NoiseLevel& start = fit_start.noise;
   if (!(noise.rotation_rad > 0)) noise.rotation_rad = start.rotation_rad;
@@ -892,7 +922,7 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
       s[i] = rot2[i] / square(noise.rotation_rad) + trans2[i] / square(noise.translation);
     }
   };
-  // Unbiased noise from the inliers (joint_models.hpp): sum of squares over residual dof.
+  // Noise from the inliers by REML (joint_models.hpp): one Fisher-scoring step per round.
   Information info;
   bool have_info = false;
   const auto estimate_noise = [&](const std::vector<bool>& inlier) {
@@ -902,15 +932,49 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
       if (inlier[i]) sr += rot2[i], st += trans2[i], ++m;
     const int values_per_pose = type == JointType::planar ? 1 : 3;
     have_info = model->information(noise, inlier, &info);
-    const double hat_r = have_info ? info.hat_rotation : 3.0;
-    const double hat_t = have_info ? info.hat_translation : type == JointType::prismatic ? 4.0 + m : 3.0;
-    const double dof_r = 3 * m - hat_r;
-    const double dof_t = values_per_pose * m - hat_t;
     NoiseLevel e = noise;
-    fit.noise_estimable[0] = dof_r >= std::max(3.0, 0.3 * m);
-    fit.noise_estimable[1] = dof_t >= std::max(3.0, 0.1 * values_per_pose * m);
-    if (fit.noise_estimable[0]) e.rotation_rad = std::max(std::sqrt(sr / dof_r), 1e-9);
-    if (fit.noise_estimable[1]) e.translation = std::max(std::sqrt(st / dof_t), 1e-9 * (1.0 + start.translation));
+    Eigen::Vector2d effective_dof;
+    if (have_info) {
+      const Eigen::Vector2d dof(3 * m - info.hat_rotation, values_per_pose * m - info.hat_translation);
+      const Eigen::Vector2d chi2(sr / square(noise.rotation_rad), st / square(noise.translation));
+      Eigen::Vector2d score = Eigen::Vector2d::Zero();
+      for (int a = 0; a < 2; ++a) {
+        if (dof[a] > 0 && chi2[a] > 0) score[a] = 0.5 * dof[a] * std::log(chi2[a] / dof[a]);
+        const double I_aa = info.noise_information(a, a);
+        fit.noise_score_z[a] = I_aa > 0 ? 0.5 * (chi2[a] - dof[a]) / std::sqrt(I_aa) : 0.0;
+      }
+      // nu_a = 2 / (I^-1)_aa: the Schur complement of the other part's information, doubled.
+      const Eigen::Matrix2d& I = info.noise_information;
+      for (int a = 0; a < 2; ++a) {
+        const int b = 1 - a;
+        effective_dof[a] = 2.0 * (I(b, b) > 0 ? I(a, a) - I(a, b) * I(a, b) / I(b, b) : I(a, a));
+      }
+      Eigen::Vector2d step = Eigen::Vector2d::Zero();  // in log sigma^2
+      const double det = I.determinant();
+      if (det > 1e-12 * I(0, 0) * I(1, 1) && det > 0) {
+        step = I.inverse() * score;
+      } else {
+        for (int a = 0; a < 2; ++a) step[a] = I(a, a) > 0 ? score[a] / I(a, a) : 0.0;
+      }
+      // At most a factor 10 in sigma per round (a weakly determined part can take large steps).
+      const double kMaxStep = std::log(100.0);
+      for (int a = 0; a < 2; ++a) step[a] = std::clamp(step[a], -kMaxStep, kMaxStep);
+      e.rotation_rad *= std::exp(0.5 * step[0]);
+      e.translation *= std::exp(0.5 * step[1]);
+    } else {
+      // Rigid, prismatic: rotation and translation decouple, h_r = 3, h_t = 3 (rigid) or 4 + m.
+      effective_dof << 3 * m - 3.0, 3 * m - (type == JointType::prismatic ? 4.0 + m : 3.0);
+      if (effective_dof[0] > 0) e.rotation_rad = std::sqrt(sr / effective_dof[0]);
+      if (effective_dof[1] > 0) e.translation = std::sqrt(st / effective_dof[1]);
+    }
+    // Floors: 1e-3 of the start's noise (a rotation noise the fit cannot see from the
+    // translations tends to 0, where the information degenerates), and 1e-9 rad.
+    e.rotation_rad = std::max(e.rotation_rad, std::max(1e-9, 1e-3 * start.rotation_rad));
+    e.translation = std::max(e.translation, 1e-9 * (1.0 + start.translation));
+    fit.noise_dof[0] = std::max(effective_dof[0], 0.0);
+    fit.noise_dof[1] = std::max(effective_dof[1], 0.0);
+    fit.noise_estimable[0] = effective_dof[0] >= std::max(3.0, 0.3 * m);
+    fit.noise_estimable[1] = effective_dof[1] >= std::max(3.0, 0.1 * values_per_pose * m);
     return e;
   };
   // One least-squares fit of the active poses; only when a pose then lies beyond the outlier

@@ -23,6 +23,12 @@ bool joint_type_contains(JointType outer, JointType inner) {
 
 namespace {
 
+// chi^2 tolerance of the solves whose fits are only scored (model_selection.hpp).
+constexpr double kScoringChi2Tolerance = 0.1;
+
+// |z| of the REML score test above which a maximal type rejects the shared noise.
+constexpr double kNoiseRejection = 3.0;
+
 // Runs job(k) for k = 0 .. count-1 on `threads` threads (0: all cores).
 void parallel_for(int count, int threads, const std::function<void(int)>& job) {
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -117,14 +123,55 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
   scored.noise = selection.noise;
   scored.estimate_noise = false;
   scored.covariance = false;
+  scored.chi2_tolerance = kScoringChi2Tolerance;
   selection.candidates.resize(options.types.size());
-  parallel_for(static_cast<int>(options.types.size()), options.threads, [&](int k) {
-    selection.candidates[k] = has_own[k] ? refit_joint(own[k], poses, scored)
-                                         : fit_joint(options.types[k], poses, scored, &start);
-  });
+  // A maximal type whose own estimate had too few dof tests the shared noise instead (REML
+  // score at it, noise_score_z): its information is evaluated.
+  const auto needs_test = [&](int k) {
+    return has_own[k] && 2 * own[k].num_outliers <= n && !(own[k].noise_estimable[0] && own[k].noise_estimable[1]);
+  };
+  const auto fit_candidates = [&]() {
+    parallel_for(static_cast<int>(options.types.size()), options.threads, [&](int k) {
+      JointFitOptions o = scored;
+      o.covariance = needs_test(k);
+      selection.candidates[k] = has_own[k] ? refit_joint(own[k], poses, o)
+                                           : fit_joint(options.types[k], poses, o, &start);
+    });
+  };
+  fit_candidates();
+  // A part of the shared noise that such a type's residuals reject as too large (z < -3) takes
+  // that type's own estimate instead; the types that gave the rejected value (or more) do not
+  // hold the motion, nor does any type they contain (model_selection.hpp).
+  selection.rejected.assign(options.types.size(), false);
+  if (!noise_given) {
+    bool changed = false;
+    for (std::size_t j = 0; j < options.types.size(); ++j) {
+      if (!needs_test(static_cast<int>(j))) continue;
+      const JointFit& c = selection.candidates[j];
+      for (int part = 0; part < 2; ++part) {
+        const auto value = [part](const NoiseLevel& e) { return part == 0 ? e.rotation_rad : e.translation; };
+        double& shared = part == 0 ? selection.noise.rotation_rad : selection.noise.translation;
+        const double own_estimate = value(own[j].noise);
+        if (own[j].noise_estimable[part] || !(c.noise_score_z[part] < -kNoiseRejection) || !(own_estimate < shared))
+          continue;
+        for (std::size_t k = 0; k < options.types.size(); ++k) {
+          if (k == j || !has_own[k] || !own[k].noise_estimable[part] || value(own[k].noise) < shared) continue;
+          for (std::size_t inner = 0; inner < options.types.size(); ++inner)
+            if (joint_type_contains(options.types[k], options.types[inner])) selection.rejected[inner] = true;
+        }
+        shared = own_estimate;
+        changed = true;
+      }
+    }
+    if (changed) {
+      scored.noise = selection.noise;
+      fit_candidates();
+    }
+  }
+  const auto allowed = [&](std::size_t k) { return !selection.rejected[k]; };
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < selection.candidates.size(); ++k)
-    if (selection.candidates[k].bic < best) {
+    if (allowed(k) && selection.candidates[k].bic < best) {
       best = selection.candidates[k].bic;
       selection.bic_winner = static_cast<int>(k);
     }
@@ -137,7 +184,7 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
     int best_nested = -1;
     for (std::size_t k = 0; k < selection.candidates.size(); ++k) {
       const JointFit& c = selection.candidates[k];
-      if (c.num_parameters >= w.num_parameters || !joint_type_contains(w.type, c.type)) continue;
+      if (!allowed(k) || c.num_parameters >= w.num_parameters || !joint_type_contains(w.type, c.type)) continue;
       if (c.chi2 - w.chi2 >= chi2_quantile_3sigma(w.num_parameters - c.num_parameters)) continue;
       if (best_nested < 0 || c.bic < selection.candidates[best_nested].bic) best_nested = static_cast<int>(k);
     }
@@ -146,7 +193,7 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
   // Then the simplest type with a physically negligible misfit, if simpler still.
   selection.relative_misfit = relative_misfits(selection.candidates, poses, selection.candidates[selection.bic_winner]);
   for (std::size_t k = 0; k < selection.candidates.size(); ++k)
-    if (selection.relative_misfit[k] <= kNegligibleMisfit &&
+    if (allowed(k) && selection.relative_misfit[k] <= kNegligibleMisfit &&
         selection.candidates[k].num_parameters < selection.candidates[selection.winner].num_parameters)
       selection.winner = static_cast<int>(k);
   // The winner is refitted as fit_joint() fits it alone: with its own noise estimate unless the
@@ -154,6 +201,7 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
   // outliers are the poses it does not explain), and with its covariance.
   scored.estimate_noise = !noise_given;
   scored.covariance = true;
+  scored.chi2_tolerance = JointFitOptions{}.chi2_tolerance;
   selection.selected = refit_joint(selection.candidates[selection.winner], poses, scored);
   return selection;
 }

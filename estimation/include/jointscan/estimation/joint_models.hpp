@@ -53,13 +53,27 @@ bool parse_joint_type(const std::string& name, JointType* type);
 // k of the table above for N poses.
 int joint_parameter_count(JointType type, int num_poses);
 
-// The noise is estimated without bias from a fit's inlier residuals as
-//   sigma_r^2 = sum_i |rot residual_i|^2 / (3 m - h_r),  sigma_t^2 = sum_i |trans residual_i|^2 / (v m - h_t)
-// (m inlier poses, v = 3 translation values per pose, 1 for planar), where h_r, h_t are the
-// traces of the Gauss-Newton hat matrix over the rotation and translation rows: the degrees of
-// freedom the fit takes from each part (how the per-pose joint variables split between the two
-// depends on the lever arm, so no fixed count is right). Rigid and prismatic decouple:
-// h_r = 3, h_t = 3 (rigid) or 4 + m (prismatic).
+// The noise is estimated from a fit's inlier residuals by restricted maximum likelihood (REML):
+// with S_r, S_t the sums of squared rotation and translation residuals of the m inliers, h_r,
+// h_t the traces of the Gauss-Newton hat matrix over the rotation and translation rows (the
+// degrees of freedom the fit takes from each part: how the per-pose joint variables split
+// between the two depends on the lever arm and on the noise ratio itself, so no fixed count is
+// right), the REML equations are
+//   sigma_r^2 = S_r / (3 m - h_r),   sigma_t^2 = S_t / (v m - h_t)   (v = 3, planar 1).
+// As h depends on the noise, they are solved by Fisher scoring in x_a = log sigma_a^2, one step
+// per refit of the model (until the noise changes by less than 1%):
+//   x <- x + I^-1 g,   g_a = 1/2 dof_a ln(chi2_a / dof_a)   (chi2_a = S_a / sigma_a^2,
+//                                                          dof_a = 3 m - h_r or v m - h_t),
+//   I_ab = 1/2 tr(M D_a M D_b)   (M = I - hat of the whitened residuals, D_a the rows of part a),
+// g_a being the REML score 1/2 (chi2_a - dof_a) to first order (and the exact fixed point when
+// the parts decouple, I = diag(dof) / 2: rigid and prismatic, h_r = 3, h_t = 3 or 4 + m, which
+// are solved in closed form). Plain iteration of the equations shrinks the error of a spherical
+// model's sigma_r^2 only by the factor 1 / (1 + a) per round, a = sigma_r^2 L^2 / sigma_t^2
+// (L the lever arm; 0.97 at 10 mm, 1 degree, 1 mm); the scoring step accounts for how the
+// residuals follow the noise. A step is at most a factor 10 in sigma. The effective dof of each
+// estimate, nu_a = 2 / (I^-1)_aa, say how well it is determined (for the spherical model with a
+// short lever arm the observed rotations fix its free rotations almost alone, and nu_r, of order
+// 2 m a^2, is near 0).
 // Per-pose squared residual s_i = |r_i|^2 (whitened, se3_residual.hpp) above which a pose is an
 // outlier: the 99.9% quantile of chi^2 with the residual's size (6 values; 4 for planar).
 double outlier_threshold(JointType type);
@@ -85,10 +99,18 @@ struct JointFit {
   std::vector<bool> outlier;                  // s_i > outlier_threshold(type)
   int num_outliers = 0;
   NoiseLevel noise;           // the noise the fit was weighted with (estimated or given)
-  NoiseLevel noise_estimate;  // this model's own unbiased estimate from its inlier residuals
-  // Rotation, translation: enough residual dof to estimate from (at least 3 and a tenth of the
-  // values; the spherical model's free rotations leave none for the rotation noise).
+  NoiseLevel noise_estimate;  // this model's own REML estimate from its inlier residuals (above)
+  // Rotation, translation: effective degrees of freedom nu of the noise estimate (above), and
+  // whether they suffice to estimate from (nu at least 3, and a tenth of the translation values
+  // or 0.3 per pose for the rotation; the spherical model's free rotations leave the rotation
+  // noise few when its lever arm is short).
+  double noise_dof[2] = {0, 0};
   bool noise_estimable[2] = {false, false};
+  // REML score test of the noise the fit was weighted with: z_a = (chi2_a - dof_a) / (2 sqrt(I_aa))
+  // (about N(0, 1) when that noise is right; very negative: the residuals are too small for
+  // it). Zero when the information was not evaluated. noise_dof and noise_score_z are those of
+  // the last evaluation (the noise_estimate with `covariance`, else the last re-estimation).
+  double noise_score_z[2] = {0, 0};
   // 1-sigma from the covariance at the optimum (inverse Fisher information of the inlier
   // residuals, per-pose joint variables marginalised): RMS angle error of the axis (deg) and
   // RMS displacement of the axis line perpendicular to itself at the reported centers.
@@ -108,10 +130,14 @@ struct JointFitOptions {
   bool estimate_noise = true;
   int max_noise_rounds = 8;
   bool robust = true;  // Cauchy loss during the fit, outliers dropped for the final solve
-  // Evaluate the Fisher information at the optimum for noise_estimate, noise_estimable and
-  // uncertainty (else noise_estimate and uncertainty keep their defaults, and noise_estimable
-  // tells the last re-estimation of `noise`, if any: a candidate only scored by BIC needs none).
+  // Evaluate the Fisher information at the optimum for noise_estimate, noise_estimable,
+  // noise_dof, noise_score_z and uncertainty (else noise_estimate and uncertainty keep their
+  // defaults, and the others tell the last re-estimation of `noise`, if any: a candidate only
+  // scored by BIC needs none).
   bool covariance = true;
+  // An iteration of the least-squares solve that lowers chi^2 by less than this ends it (a
+  // candidate only scored by BIC needs less: model_selection.hpp).
+  double chi2_tolerance = 0.01;
 };
 
 // What every fit starts from: the paper's closed-form revolute joint (paper_estimator.hpp)

@@ -4,12 +4,31 @@
 // All candidates are scored against one noise level, since a likelihood comparison needs the
 // same noise for every model. The noise is estimated by the types that contain every other
 // candidate (cylindrical contains rigid, prismatic, revolute, helical; spherical and planar
-// contain revolute and rigid, planar also prismatic): each is fitted with its own unbiased noise
-// estimate, and the shared noise is, per part (rotation, translation), the smallest estimate
-// among those that can estimate it (enough residual dof) and explain at least half of the
-// poses (a type that does not hold the motion inflates its estimate with its misfit; one that
-// contains the true type estimates the noise without bias). Every candidate is then fitted
-// with that noise and scored
+// contain revolute and rigid, planar also prismatic): each is fitted with its own REML noise
+// estimate (joint_models.hpp), and the shared noise is, per part (rotation, translation), the
+// smallest estimate among those that can estimate it (enough effective dof, noise_estimable)
+// and explain at least half of the poses (a type that does not hold the motion inflates its
+// estimate with its misfit; one that contains the true type estimates the noise without bias).
+// A maximal type that cannot estimate a part still tests it: fitted with the shared noise, its
+// REML score statistic (noise_score_z) must not reject it as too large,
+//   z_a = (chi2_a - dof_a) / (2 sqrt(I_aa)) >= -3;
+// else that type's own estimate replaces the part (if smaller). This is the spherical joint with
+// a short lever arm: its free rotations absorb the rotation residuals (nu_r ~ 0.1 for 50 poses
+// at a 10 mm lever arm, 1 degree, 1 mm: through that lever arm the translations measure a
+// rotation to 5.7 degrees only, so the observed rotations fix the model's almost alone), so
+// only cylindrical and planar estimate sigma_r; they do not
+// hold a ball joint's motion and report several degrees, which lets a revolute joint explain
+// the rotations as noise (78% correct before this test). At that inflated sigma_r the spherical
+// fit's rotation residuals are far too small (z from -5.5 to -3.4 over 100 such sequences,
+// against -1.9 to 1.1 when it fits a revolute motion with sigma_r right). If a part changed,
+// the candidates are fitted again. The types whose own estimate was rejected (it is the
+// smallest of the precise ones, or larger) do not hold the motion, and neither does any type
+// they contain: had the motion been one of those, the rejected type would have contained it and
+// estimated the noise without bias. They are scored but cannot win (`rejected`). (Rejection
+// rather than the replaced noise alone decides, because the REML estimate of a part with so
+// few effective dof is poor: for a ball joint at 10 mm it spreads from 0 to 4.5 degrees for 1
+// degree of true noise, and at its upper end a revolute joint explains the rotations as noise.)
+// Every candidate is then fitted with the shared noise and scored
 //   BIC = sum_i min(s_i, outlier_cost(N)) + k ln(6N)
 // (s_i the whitened squared residual of pose i, an unexplained pose costs its own 6 free pose
 // parameters, k of joint_models.hpp, 6N scalar observations).
@@ -46,6 +65,12 @@
 // noise level (misfit of the right type comparable with L), no type is adequate and BIC
 // decides alone.
 //
+// The candidates' fits, only scored, end their solves when an iteration lowers chi^2 by less
+// than 0.1 (JointFitOptions::chi2_tolerance; fit_joint() alone: 0.01): far below what decides
+// here (BIC's ln 6N >= 4 per parameter, the 3-sigma quantile 9.1), and it stops the slow,
+// linearly converging Gauss-Newton tail of a type fitted to a motion it does not hold
+// (successive decreases shrink by a factor of about 0.45 there). The own-noise fits keep 0.01:
+// a weakly determined noise estimate (the ball joint's above) follows their last digits.
 // The winner is finally refitted as fit_joint() fits it alone: with its own noise estimate
 // unless the noise is given (a type chosen for a negligible misfit takes that misfit as
 // noise, so that its outliers are the poses it does not explain), and with its covariance.
@@ -73,7 +98,9 @@ struct JointSelection {
   std::vector<JointFit> candidates;  // in options.types order, scored with `noise`
   // misfit(S) / L of each candidate (above), on the BIC winner's inliers; infinite when L = 0.
   std::vector<double> relative_misfit;
-  int bic_winner = -1;               // index of the lowest BIC
+  // Per candidate: it does not hold the motion by the noise test above (it cannot win).
+  std::vector<bool> rejected;
+  int bic_winner = -1;               // index of the lowest BIC (among those not rejected)
   int winner = -1;                   // index into candidates: the selected type (above), fitted
                                      // with its covariance (the others without)
   NoiseLevel noise;                  // the shared noise
