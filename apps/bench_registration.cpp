@@ -4,7 +4,8 @@
 // starts; plus the global alignment from the identity, an articulated case, random outliers
 // and the PLY reading speed. Prints one table per experiment (issue 4's acceptance figures).
 //
-// usage: bench_registration [--data DIR] [--seeds N] [--pcl-seeds N] [--skip-pcl] [--verbose]
+// usage: bench_registration [--data DIR] [--seeds N] [--pcl-seeds N] [--pcl-distance K]
+//          [--skip-pcl] [--verbose]
 //          [--kernel K] [--point-to-point] [--points N] [--pairs "bun270.ply>bun180.ply,..."]
 //          [--only NAME,...]
 //   NAME: ply, perturbed, outliers, identity, articulated
@@ -142,8 +143,15 @@ pcl::PointCloud<pcl::PointNormal>::Ptr with_normals(const pcl::PointCloud<pcl::P
   return out;
 }
 
-// PCL's settings: correspondences up to `max_distance`, at most 100 iterations, stop when
-// the transform changes by less than 1e-10 (squared) or the fitness by 1e-12.
+// PCL's settings: all points of both scans (no subsampling), normals from
+// NormalEstimationOMP with k = 12 on 2 threads (as ours), correspondences up to `max_distance`
+// (30 point spacings by default, the largest initial displacement of a point; --pcl-distance
+// K sets K spacings: 6 makes PCL's ICPWithNormals far more accurate on these partial scans,
+// 0.14 instead of 0.9 deg median, at about the same time), at most 100 iterations, stop
+// when a step moves less than 1e-10 squared (0.01 mm; PCL's default rotation criterion,
+// cos > 0.99999, about 0.26 deg) or the mean squared error changes by less than PCL's
+// relative default 1e-5 or 1e-12 absolute. PCL runs in this process (no start-up, files
+// already read), ours as a whole command.
 template <typename Icp, typename CloudPtr>
 Eigen::Isometry3d run_pcl(Icp& icp, const CloudPtr& src, const CloudPtr& tgt,
                           const Eigen::Isometry3d& T0, double max_distance) {
@@ -215,6 +223,7 @@ bool run_cli(const std::string& args, Eigen::Isometry3d* T, double* wall) {
 
 bool verbose = false;
 int pcl_seeds = 1 << 30;  // --pcl-seeds N: PCL on the first N seeds of each pair only
+double pcl_distance_spacings = 30;  // --pcl-distance K: PCL's max correspondence distance
 std::string pair_filter;  // --pairs "bun270.ply>bun180.ply,..." (default all)
 registration::RegistrationOptions our_options;  // --kernel, --metric, --points
 
@@ -277,8 +286,9 @@ void bench_perturbed(const Data& d, int seeds, bool pcl, double outlier_ratio) {
         cli.add(pose_error(T_cli, T_ref), wall);
       if (!pcl || s >= pcl_seeds) continue;
       cli_with_pcl.push_back(cli.time.back());
-      // Correspondences up to the largest initial displacement of a point (~5 mm + 5 deg).
-      const double max_distance = 30 * spacing;
+      // Correspondences up to the largest initial displacement of a point (~5 mm + 5 deg:
+      // 30 spacings = 15 mm on the bunny) unless --pcl-distance says otherwise.
+      const double max_distance = pcl_distance_spacings * spacing;
       t0 = Clock::now();
       pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> a;
       const Eigen::Isometry3d Ta = run_pcl(a, src_pcl, tgt_pcl, T0, max_distance);
@@ -481,6 +491,7 @@ int main(int argc, char** argv) {
     else if (a == "--skip-pcl") pcl = false;
     else if (a == "--verbose") verbose = true;
     else if (a == "--pcl-seeds" && i + 1 < argc) pcl_seeds = std::atoi(argv[++i]);
+    else if (a == "--pcl-distance" && i + 1 < argc) pcl_distance_spacings = std::atof(argv[++i]);
     else if (a == "--kernel" && i + 1 < argc) our_options.kernel = registration::parse_robust_kernel(argv[++i]);
     else if (a == "--point-to-point") our_options.metric = registration::ResidualMetric::point_to_point;
     else if (a == "--points" && i + 1 < argc) our_options.max_iteration_points = std::atoi(argv[++i]);

@@ -2,9 +2,12 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <exception>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +18,7 @@
 #include "jointscan/estimation/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
+#include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/registration/robust_icp.hpp"
 
 namespace jointscan::apps {
@@ -81,6 +85,11 @@ PointCloud read_scan(const std::string& path) {
 // alignments of the bunny's turntable neighbours (45 degrees apart) keep 0.36-0.83.
 constexpr double kAcceptedInlierFraction = 0.3;
 
+// Source points the ICP iterates on (the library's default is 4000): on the bunny pairs 2000
+// give the same accuracy (median 0.075 deg from 5 deg starts, bench_registration) at two
+// thirds of the ICP time; the final residuals still cover every point.
+constexpr int kIterationPoints = 2000;
+
 // ICP iterations a competing start gets before the best is chosen (the right one of the
 // bunny pairs converges in 10-25).
 constexpr int kScreeningIterations = 30;
@@ -92,6 +101,7 @@ int run_register(int argc, char** argv) {
                                                    metric = "plane";
   bool json = false;
   registration::RegistrationOptions options;
+  options.max_iteration_points = kIterationPoints;
   cli::ArgParser args("register [options] SOURCE.ply TARGET.ply",
                       "Rigid alignment of two scans by robust (M-estimator) ICP, optionally "
                       "after a global feature-based alignment. The transform maps SOURCE "
@@ -136,11 +146,36 @@ int run_register(int argc, char** argv) {
 
   const Eigen::Isometry3d T_init =
       init_path.empty() ? Eigen::Isometry3d::Identity() : read_transform(init_path);
-  const PointCloud source = read_scan(source_path);
-  const PointCloud target_cloud = read_scan(target_path);
-  registration::TargetOptions target_options;
-  target_options.threads = options.threads;
-  const registration::PreparedTarget target(target_cloud, target_options);
+  // The two scans are read and prepared at once (with --threads > 1): the source and its
+  // noise on a second thread, the target and its k-d tree on this one. A source error is
+  // reported first.
+  PointCloud source;
+  std::exception_ptr source_error, target_error;
+  auto prepare_source = [&] {
+    try {
+      source = read_scan(source_path);
+      options.source_noise_sigma = registration::estimate_noise_sigma(source.points, 12, 2000, 1);
+    } catch (...) {
+      source_error = std::current_exception();
+    }
+  };
+  std::thread source_side;
+  if (options.threads > 1) source_side = std::thread(prepare_source);
+  else prepare_source();
+  PointCloud target_cloud;
+  std::unique_ptr<registration::PreparedTarget> prepared;
+  try {
+    target_cloud = read_scan(target_path);
+    registration::TargetOptions target_options;
+    target_options.threads = 1;
+    prepared = std::make_unique<registration::PreparedTarget>(target_cloud, target_options);
+  } catch (...) {
+    target_error = std::current_exception();
+  }
+  if (source_side.joinable()) source_side.join();
+  if (source_error) std::rethrow_exception(source_error);
+  if (target_error) std::rethrow_exception(target_error);
+  const registration::PreparedTarget& target = *prepared;
 
   // Poses to choose from: the ICP from --init and/or the ICP from each distinct global pose.
   // Starts that only compete (the global candidates, and the identity when there is no

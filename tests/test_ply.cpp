@@ -153,6 +153,20 @@ TEST(Ply, NonFinitePointsAreDroppedAndFacesAndGridRemapped) {
   EXPECT_EQ(r.grid, (std::vector<std::int32_t>{0, -1, -1, 1, -1, 2, -1, 3}));
 }
 
+// ASCII range grid cells in plain digits and in other number forms ("+1", "2.0", a list of
+// two) give the same grid: the fast path hands over to the generic reader mid-element.
+TEST(Ply, AsciiRangeGridCellsInAnyNumberForm) {
+  test::TempDir dir("ply_grid");
+  const std::string path = dir.file("grid.ply");
+  write_text(path,
+             "ply\nformat ascii 1.0\nobj_info num_cols 3\nobj_info num_rows 2\n"
+             "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+             "element range_grid 6\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 +1\n0\n2 0 1\n1.0 2.0\n");
+  const PointCloud c = read_ply(path);
+  EXPECT_EQ(c.grid, (std::vector<std::int32_t>{2, -1, 1, -1, 0, 2}));
+}
+
 TEST(Ply, StanfordBunnyScanWithRangeGrid) {
   const std::string path = test::shared_data("stanford-bunny/bun000.ply");
   if (path.empty()) GTEST_SKIP() << "shared data absent";
@@ -194,6 +208,11 @@ TEST(Ply, MalformedFilesAreInputErrorsNamingFileAndProblem) {
   test::TempDir dir("ply_bad");
   const std::string ascii_head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
                                  "property float y\nproperty float z\n";
+  // A 2 x 2 range grid after 3 vertices (cells as the Stanford scans write them).
+  const std::string grid_head = "ply\nformat ascii 1.0\nobj_info num_cols 2\nobj_info num_rows 2\n"
+                                "element vertex 3\nproperty float x\nproperty float y\n"
+                                "property float z\nelement range_grid 4\n"
+                                "property list uchar int vertex_indices\nend_header\n";
   const BadCase cases[] = {
       {"empty", "", "empty"},
       {"not_ply", "solid cube\nfacet normal 0 0 1\n", "not a PLY"},
@@ -216,6 +235,12 @@ TEST(Ply, MalformedFilesAreInputErrorsNamingFileAndProblem) {
                     "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
        "refers to vertex"},
       {"negative_count", "ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "element"},
+      {"grid_index_out_of_range",
+       grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 3\n0\n", "refers to vertex"},
+      {"grid_negative_index", grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n1 -1\n0\n0\n",
+       "refers to vertex"},
+      {"grid_truncated", grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 1\n", "truncated"},
+      {"grid_garbage", grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 z\n0\n", "not a number"},
   };
   for (const BadCase& bad : cases) {
     const std::string path = dir.file(std::string(bad.name) + ".ply");

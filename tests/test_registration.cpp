@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -15,6 +16,7 @@
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
 #include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/registration/prepared_target.hpp"
 #include "jointscan/registration/robust_icp.hpp"
 #include "test_helpers.hpp"
 
@@ -115,6 +117,63 @@ TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
   EXPECT_GT(facing, 0.97 * points.size());
   EXPECT_NEAR(geo.noise_sigma, 0.001, 0.0003);
   EXPECT_NEAR(estimate_noise_sigma(points), geo.noise_sigma, 0.0001);
+}
+
+// The bounded search finds exactly the unbounded nearest neighbour when it lies within the
+// radius and nothing otherwise, for queries on and far off the surface.
+TEST(PreparedTarget, NearestWithinIsTheNearestInsideTheRadius) {
+  const PointCloud target = height_field(3000, 1.0, 0.002, 11);
+  const PreparedTarget prepared(target);
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < 2000; ++i) queries.emplace_back(u(rng), u(rng), u(rng));
+  const double radius = 0.2;
+  std::vector<int> all, near;
+  std::vector<double> d2_all, d2_near;
+  prepared.nearest(queries, &all, &d2_all, 2);
+  prepared.nearest_within(queries, radius, &near, &d2_near, 2);
+  int inside = 0;
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    // Brute force: the true nearest distance.
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& p : target.points) best = std::min(best, (p - queries[i]).squaredNorm());
+    EXPECT_NEAR(d2_all[i], best, 1e-6);
+    if (best < radius * radius * 0.999) {
+      ++inside;
+      EXPECT_EQ(near[i], all[i]);
+      EXPECT_NEAR(d2_near[i], best, 1e-6);
+    } else if (best > radius * radius * 1.001) {
+      EXPECT_EQ(near[i], -1);
+      EXPECT_TRUE(std::isinf(d2_near[i]));
+    }
+  }
+  EXPECT_GT(inside, 100);                      // both kinds of query occur
+  EXPECT_LT(inside, static_cast<int>(queries.size()) - 100);
+}
+
+// Normals fitted on demand, from several threads at once, equal those of the whole-cloud
+// estimate (estimate_local_geometry with the same k and viewpoint).
+TEST(PreparedTarget, SurfacesOnDemandEqualTheWholeCloudGeometry) {
+  const PointCloud target = height_field(3000, 1.0, 0.002, 13);
+  TargetOptions options;
+  options.viewpoint = Eigen::Vector3d(0, 0, 5);
+  const PreparedTarget prepared(target, options);
+  std::vector<int> some;
+  for (int j = 0; j < 3000; j += 3) some.push_back(j);
+  some.push_back(-1);
+  std::vector<PreparedTarget::Surface> surfaces;
+  prepared.surfaces_at(some, &surfaces, 2);
+  const LocalGeometry g = estimate_local_geometry(target.points, 12, options.viewpoint, 1);
+  for (std::size_t i = 0; i + 1 < some.size(); ++i) {
+    EXPECT_LT((surfaces[i].normal - g.normals[some[i]]).norm(), 1e-9);
+    EXPECT_EQ(surfaces[i].boundary, g.boundary[some[i]] != 0);
+  }
+  EXPECT_TRUE(surfaces.back().boundary);  // index -1: no surface
+  for (std::size_t j = 0; j < target.size(); ++j) {  // the rest fitted by normals()
+    EXPECT_LT((prepared.normals()[j] - g.normals[j]).norm(), 1e-9);
+    EXPECT_EQ(prepared.boundary()[j], g.boundary[j]);
+  }
 }
 
 // Registration of a resampled, noisy copy of the height field from a pose 8 deg / 0.1 scale

@@ -236,6 +236,16 @@ class AsciiInput {
     const char* start = p_;
     if (*p_ == '+') ++p_;  // from_chars does not take a leading '+'
     if (integer) {
+      // Plain decimal digits (list lengths, vertex indices: most of a range grid or face
+      // list) parsed in place, about twice as fast as from_chars.
+      const char* d = p_;
+      std::uint64_t u = 0;
+      while (d < end_ && d - p_ < 18 && static_cast<unsigned>(*d - '0') < 10) u = 10 * u + (*d++ - '0');
+      if (d > p_ && (d == end_ || is_space(*d))) {
+        *v = static_cast<double>(u);
+        p_ = d;
+        return true;
+      }
       long long i = 0;
       const auto [ptr, ec] = std::from_chars(p_, end_, i);
       if (ec == std::errc() && (ptr == end_ || is_space(*ptr))) {
@@ -259,6 +269,20 @@ class AsciiInput {
     while (p_ < end_ && is_space(*p_)) ++p_;
     return p_ == end_;
   }
+  // The next token if it is plain decimal digits (at most 18) followed by whitespace or the
+  // end; otherwise false with nothing consumed but whitespace.
+  bool next_digits(std::uint64_t* v) {
+    while (p_ < end_ && is_space(*p_)) ++p_;
+    const char* d = p_;
+    std::uint64_t u = 0;
+    while (d < end_ && d - p_ < 18 && static_cast<unsigned>(*d - '0') < 10) u = 10 * u + (*d++ - '0');
+    if (d == p_ || (d < end_ && !is_space(*d))) return false;
+    *v = u;
+    p_ = d;
+    return true;
+  }
+  const char* position() const { return p_; }
+  void rewind(const char* to) { p_ = to; }
 
  private:
   static bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
@@ -502,11 +526,14 @@ class BodyReader {
   // Calls `use(i, values)` with the raw entries of item i's vertex-index list (faces and the
   // range grid store their indices this way); every other property of the item is skipped.
   template <typename Use>
-  void for_each_index_list(const Element& e, Use use) {
+  void for_each_index_list(const Element& e, Use use, std::size_t first = 0) {
     std::vector<double> values;
-    for (std::size_t i = 0; i < e.count; ++i) {
-      for (const Property& p : e.props) {
-        if (!is_index_list(p)) {
+    std::vector<char> index_list;  // per property, decided once per element
+    for (const Property& p : e.props) index_list.push_back(is_index_list(p));
+    for (std::size_t i = first; i < e.count; ++i) {
+      for (std::size_t k_prop = 0; k_prop < e.props.size(); ++k_prop) {
+        const Property& p = e.props[k_prop];
+        if (!index_list[k_prop]) {
           skip_property(e, i, p);
           continue;
         }
@@ -546,9 +573,33 @@ class BodyReader {
     }
     check_plausible(e);
     c->grid.assign(e.count, -1);
-    for_each_index_list(e, [&](std::size_t i, const std::vector<double>& values) {
-      if (!values.empty()) c->grid[i] = vertex_index(values[0], vertex_count, e, i);
-    });
+    std::size_t i = 0;
+    if constexpr (std::is_same_v<Input, AsciiInput>) {
+      // The usual ASCII grid, cells "0" or "1 index" in plain digits, read in one tight loop
+      // (the generic reader takes 3/4 of a Stanford scan's reading time over its 200k cells);
+      // from the first cell that is anything else on, the generic reader takes over.
+      if (e.props.size() == 1 && is_index_list(e.props[0])) {
+        for (; i < e.count; ++i) {
+          const char* cell = in_.position();
+          std::uint64_t n = 0, v = 0, more = 0;
+          if (!in_.next_digits(&n)) break;
+          if (n == 0) continue;
+          bool plain = in_.next_digits(&v);
+          for (std::uint64_t k = 1; plain && k < n; ++k) plain = in_.next_digits(&more);
+          if (!plain) {
+            in_.rewind(cell);
+            break;
+          }
+          c->grid[i] = vertex_index(static_cast<double>(v), vertex_count, e, i);
+        }
+      }
+    }
+    for_each_index_list(
+        e,
+        [&](std::size_t i, const std::vector<double>& values) {
+          if (!values.empty()) c->grid[i] = vertex_index(values[0], vertex_count, e, i);
+        },
+        i);
     c->grid_rows = h_.grid_rows;
     c->grid_cols = h_.grid_cols;
   }

@@ -1,6 +1,7 @@
 #pragma once
 // local_geometry.hpp's estimates on a k-d tree the caller already has (PreparedTarget builds
-// one tree for its searches, normals and spacing). Private to registration.
+// one tree for its searches, normals and spacing), and the plane fit at one point that they
+// are made of. Private to registration.
 #include "jointscan/registration/local_geometry.hpp"
 #include "kd_tree.hpp"
 
@@ -12,5 +13,38 @@ double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, const 
 LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
                                       const KdTree& tree, int k,
                                       const Eigen::Vector3d& viewpoint, int threads);
+double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
+                            int max_samples, int threads);
+
+// Every (n / max_samples)-th point: a deterministic, spatially unbiased subsample.
+std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& points,
+                                       int max_samples);
+
+// The least-squares plane through the k nearest points around a query (LocalGeometry's
+// normal, plane_rms and boundary at one point).
+struct PlaneFit {
+  Eigen::Vector3d normal;  // unit, facing the viewpoint
+  double rms = 0;
+  bool boundary = false;
+};
+
+// Fits planes one query at a time with reused search buffers; one fitter per thread.
+class PlaneFitter {
+ public:
+  // `points` and `tree` must outlive the fitter; 3 <= k <= points.size().
+  PlaneFitter(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
+              const Eigen::Vector3d& viewpoint);
+  PlaneFit fit(const Eigen::Vector3d& query);
+
+ private:
+  const std::vector<Eigen::Vector3d>& points_;
+  const KdTree& tree_;
+  int k_;
+  Eigen::Vector3d viewpoint_;
+  flann::KNNSimpleResultSet<float> result_;
+  std::vector<std::size_t> found_;
+  std::vector<int> index_;
+  std::vector<float> d2_;
+};
 
 }  // namespace jointscan::registration

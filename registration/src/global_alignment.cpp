@@ -199,14 +199,16 @@ class Scorer {
  public:
   Scorer(const Keypoints& source, const Keypoints& target, double inlier_distance)
       : source_(source.points), tree_(target.points), target_(target.points),
-        d2_max_(inlier_distance * inlier_distance) {}
+        inlier_distance_(inlier_distance) {}
 
+  // Searches bounded at the inlier distance: most RANSAC poses are wrong and put most points
+  // far from the target, where an unbounded search is slow.
   double inlier_fraction(const Eigen::Isometry3d& T) const {
     std::vector<int> index;
     std::vector<float> d2;
-    tree_.knn(moved(T), 1, &index, &d2, 1);
-    return static_cast<double>(std::count_if(d2.begin(), d2.end(),
-                                             [&](float v) { return v <= d2_max_; })) /
+    tree_.nearest_within(moved(T), inlier_distance_, &index, &d2, 1);
+    return static_cast<double>(std::count_if(index.begin(), index.end(),
+                                             [](int j) { return j >= 0; })) /
            source_.size();
   }
 
@@ -215,10 +217,10 @@ class Scorer {
     for (int it = 0; it < iterations; ++it) {
       std::vector<int> index;
       std::vector<float> d2;
-      tree_.knn(moved(T), 1, &index, &d2, 1);
+      tree_.nearest_within(moved(T), inlier_distance_, &index, &d2, 1);
       std::vector<int> pairs;
-      for (std::size_t i = 0; i < d2.size(); ++i)
-        if (d2[i] <= d2_max_) pairs.push_back(static_cast<int>(i));
+      for (std::size_t i = 0; i < index.size(); ++i)
+        if (index[i] >= 0) pairs.push_back(static_cast<int>(i));
       if (pairs.size() < 3) break;
       Eigen::Matrix3Xd from(3, pairs.size()), to(3, pairs.size());
       for (std::size_t k = 0; k < pairs.size(); ++k) {
@@ -239,7 +241,7 @@ class Scorer {
   const std::vector<Eigen::Vector3d>& source_;
   KdTree tree_;
   const std::vector<Eigen::Vector3d>& target_;
-  double d2_max_;
+  double inlier_distance_;
 };
 
 struct Candidate {

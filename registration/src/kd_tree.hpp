@@ -1,10 +1,11 @@
 #pragma once
-// Exact nearest-neighbour searches over a fixed 3-D point set (k nearest, all within a radius):
-// a FLANN single k-d tree (float coordinates, leaf size 10), queried in parallel blocks.
-// Private to registration.
+// Exact nearest-neighbour searches over a fixed 3-D point set (k nearest, the nearest within a
+// radius, all within a radius): a FLANN single k-d tree (float coordinates, leaf size 10),
+// queried in parallel blocks or one query at a time. Private to registration.
 #include <flann/flann.hpp>
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -25,35 +26,76 @@ class KdTree {
   // distances, row-major [query][neighbour].
   void knn(const std::vector<Eigen::Vector3d>& queries, int k, std::vector<int>* index,
            std::vector<float>* squared_distance, int threads) const {
-    std::vector<float> q = to_floats(queries);
     index->resize(queries.size() * k);
     squared_distance->resize(queries.size() * k);
-    if (queries.empty()) return;
     parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-      flann::Matrix<float> query_matrix(q.data() + 3 * begin, end - begin, 3);
-      flann::Matrix<int> index_matrix(index->data() + k * begin, end - begin, k);
-      flann::Matrix<float> distance_matrix(squared_distance->data() + k * begin, end - begin, k);
-      flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED, 0.0f, true);
-      params.cores = 1;
-      index_->knnSearch(query_matrix, index_matrix, distance_matrix, k, params);
+      flann::KNNSimpleResultSet<float> result(k);
+      std::vector<std::size_t> found(k);
+      for (int i = begin; i < end; ++i)
+        knn(queries[i], &result, found.data(), index->data() + k * i,
+            squared_distance->data() + k * i);
+    });
+  }
+
+  // The k = result->capacity() nearest points of one query, nearest first, into index[0..k)
+  // and squared_distance[0..k), with caller-owned buffers (found: k entries) reused across
+  // queries.
+  void knn(const Eigen::Vector3d& query, flann::KNNSimpleResultSet<float>* result,
+           std::size_t* found, int* index, float* squared_distance) const {
+    const float q[3] = {static_cast<float>(query.x()), static_cast<float>(query.y()),
+                        static_cast<float>(query.z())};
+    result->clear();
+    index_->findNeighbors(*result, q, exact_);
+    const std::size_t k = result->size();
+    result->copy(found, squared_distance, k, true);
+    for (std::size_t j = 0; j < k; ++j) index[j] = static_cast<int>(found[j]);
+  }
+
+  // For each query its nearest point within `radius`: index -1 and squared distance +inf where
+  // there is none. The search is pruned at the radius, so a query far from every point costs
+  // about as little as one on the surface (an unbounded search from far away visits many
+  // leaves: ~20x slower for the off-overlap points of a partial scan).
+  void nearest_within(const std::vector<Eigen::Vector3d>& queries, double radius,
+                      std::vector<int>* index, std::vector<float>* squared_distance,
+                      int threads) const {
+    index->resize(queries.size());
+    squared_distance->resize(queries.size());
+    const float r2 = static_cast<float>(radius * radius);  // FLANN's L2 radius is squared
+    parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
+      flann::KNNRadiusResultSet<float> result(r2, 1);
+      for (int i = begin; i < end; ++i) {
+        const float q[3] = {static_cast<float>(queries[i].x()), static_cast<float>(queries[i].y()),
+                            static_cast<float>(queries[i].z())};
+        result.clear();
+        index_->findNeighbors(result, q, exact_);
+        std::size_t found = 0;
+        float d2 = std::numeric_limits<float>::infinity();
+        if (result.size() > 0) result.copy(&found, &d2, 1, false);
+        (*index)[i] = result.size() > 0 ? static_cast<int>(found) : -1;
+        (*squared_distance)[i] = d2;
+      }
     });
   }
 
   // For each query the indices of all points within `radius` (unordered).
   void within_radius(const std::vector<Eigen::Vector3d>& queries, double radius,
                      std::vector<std::vector<int>>* index, int threads) const {
-    std::vector<float> q = to_floats(queries);
     index->assign(queries.size(), {});
-    if (queries.empty()) return;
-    const float r2 = static_cast<float>(radius * radius);  // FLANN's L2 radius is squared
+    const float r2 = static_cast<float>(radius * radius);
     parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-      flann::Matrix<float> query_matrix(q.data() + 3 * begin, end - begin, 3);
-      std::vector<std::vector<int>> block_index;
-      std::vector<std::vector<float>> block_d2;
-      flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED, 0.0f, false);
-      params.cores = 1;
-      index_->radiusSearch(query_matrix, block_index, block_d2, r2, params);
-      for (int i = begin; i < end; ++i) (*index)[i] = std::move(block_index[i - begin]);
+      flann::RadiusResultSet<float> result(r2);
+      std::vector<std::size_t> found;
+      std::vector<float> d2;
+      for (int i = begin; i < end; ++i) {
+        const float q[3] = {static_cast<float>(queries[i].x()), static_cast<float>(queries[i].y()),
+                            static_cast<float>(queries[i].z())};
+        result.clear();
+        index_->findNeighbors(result, q, exact_);
+        found.resize(result.size());
+        d2.resize(result.size());
+        if (!found.empty()) result.copy(found.data(), d2.data(), found.size(), false);
+        (*index)[i].assign(found.begin(), found.end());
+      }
     });
   }
 
@@ -64,9 +106,12 @@ class KdTree {
       for (int c = 0; c < 3; ++c) q[3 * i + c] = static_cast<float>(points[i][c]);
     return q;
   }
-  using Index = flann::Index<flann::L2_Simple<float>>;
+  // The index itself (not flann::Index) for findNeighbors with our own result sets: one query
+  // at a time, no per-call buffers.
+  using Index = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
   std::vector<float> data_;
   std::unique_ptr<Index> index_;
+  const flann::SearchParams exact_{flann::FLANN_CHECKS_UNLIMITED, 0.0f, true};
 };
 
 }  // namespace jointscan::registration

@@ -19,7 +19,8 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
-// Every (n / max_samples)-th point: a deterministic, spatially unbiased subsample.
+}  // namespace
+
 std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& points,
                                        int max_samples) {
   const std::size_t step = std::max<std::size_t>(1, points.size() / std::max(1, max_samples));
@@ -27,8 +28,6 @@ std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& point
   for (std::size_t i = 0; i < points.size(); i += step) out.push_back(points[i]);
   return out;
 }
-
-}  // namespace
 
 double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, int max_samples) {
   if (points.size() < 2) return 0.0;
@@ -56,44 +55,62 @@ double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, const 
 
 namespace {
 
-// Least-squares planes through the k nearest points of `points` around each query: the
-// smallest eigenvector of the neighbourhood covariance is the normal (facing `viewpoint`) and
-// the square root of the smallest eigenvalue the RMS distance of the neighbours from it.
+// Least-squares planes through the k nearest points of `points` around each query (see
+// PlaneFitter), computed with `threads` threads.
 void fit_planes(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
                 const std::vector<Eigen::Vector3d>& queries, int k,
                 const Eigen::Vector3d& viewpoint, int threads,
                 std::vector<Eigen::Vector3d>* normals, std::vector<double>* plane_rms,
                 std::vector<char>* boundary) {
-  std::vector<int> index;
-  std::vector<float> d2;
-  tree.knn(queries, k, &index, &d2, threads);
   const int n = static_cast<int>(queries.size());
   normals->resize(n);
   plane_rms->resize(n);
   boundary->resize(n);
   parallel_blocks(n, threads, [&](int begin, int end, int) {
-  for (int i = begin; i < end; ++i) {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j = 0; j < k; ++j) mean += points[index[i * k + j]];
-    mean /= k;
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (int j = 0; j < k; ++j) {
-      const Eigen::Vector3d d = points[index[i * k + j]] - mean;
-      cov += d * d.transpose();
+    PlaneFitter fitter(points, tree, k, viewpoint);
+    for (int i = begin; i < end; ++i) {
+      const PlaneFit f = fitter.fit(queries[i]);
+      (*normals)[i] = f.normal;
+      (*plane_rms)[i] = f.rms;
+      (*boundary)[i] = f.boundary;
     }
-    cov /= k;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-    eig.computeDirect(cov);
-    Eigen::Vector3d normal = eig.eigenvectors().col(0);
-    if (normal.dot(viewpoint - queries[i]) < 0) normal = -normal;
-    (*normals)[i] = normal;
-    (*plane_rms)[i] = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
-    const Eigen::Vector3d offset = mean - queries[i];
-    const double radius = std::sqrt(static_cast<double>(d2[i * k + k - 1]));
-    (*boundary)[i] = (offset - offset.dot(normal) * normal).norm() > 0.3 * radius;
-  }
   });
 }
+
+}  // namespace
+
+PlaneFitter::PlaneFitter(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
+                         const Eigen::Vector3d& viewpoint)
+    : points_(points), tree_(tree), k_(k), viewpoint_(viewpoint), result_(k), found_(k),
+      index_(k), d2_(k) {}
+
+// The smallest eigenvector of the neighbourhood covariance is the normal (facing the
+// viewpoint) and the square root of the smallest eigenvalue the RMS distance of the
+// neighbours from the plane.
+PlaneFit PlaneFitter::fit(const Eigen::Vector3d& query) {
+  tree_.knn(query, &result_, found_.data(), index_.data(), d2_.data());
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int j = 0; j < k_; ++j) mean += points_[index_[j]];
+  mean /= k_;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < k_; ++j) {
+    const Eigen::Vector3d d = points_[index_[j]] - mean;
+    cov += d * d.transpose();
+  }
+  cov /= k_;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);
+  PlaneFit f;
+  f.normal = eig.eigenvectors().col(0);
+  if (f.normal.dot(viewpoint_ - query) < 0) f.normal = -f.normal;
+  f.rms = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
+  const Eigen::Vector3d offset = mean - query;
+  const double radius = std::sqrt(static_cast<double>(d2_[k_ - 1]));
+  f.boundary = (offset - offset.dot(f.normal) * f.normal).norm() > 0.3 * radius;
+  return f;
+}
+
+namespace {
 
 // A plane fitted to k points absorbs 3 degrees of freedom of their scatter.
 double noise_from_plane_rms(const std::vector<double>& plane_rms, int k) {
@@ -122,8 +139,13 @@ LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points
 double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, int k, int max_samples,
                             int threads) {
   if (points.size() < 3) throw std::invalid_argument("noise estimation needs at least 3 points");
+  return estimate_noise_sigma(points, KdTree(points), k, max_samples, threads);
+}
+
+double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
+                            int max_samples, int threads) {
+  if (points.size() < 3) throw std::invalid_argument("noise estimation needs at least 3 points");
   k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
-  const KdTree tree(points);
   std::vector<Eigen::Vector3d> normals;
   std::vector<double> plane_rms;
   std::vector<char> boundary;

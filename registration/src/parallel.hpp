@@ -9,9 +9,14 @@
 
 namespace jointscan::registration {
 
+// Items below which a range stays on one thread: a fresh thread costs tens of microseconds,
+// and on a loaded machine every join waits for a thread that may not be running. An ICP
+// iteration over 2000 points (well under a millisecond) runs on the calling thread.
+constexpr int kMinBlock = 4096;
+
 template <typename Fn>
 void parallel_blocks(int n, int threads, Fn&& fn) {
-  threads = std::max(1, std::min(threads, n / 256 + 1));  // small ranges: not worth a thread
+  threads = std::max(1, std::min(threads, n / kMinBlock + 1));
   if (threads == 1) {
     fn(0, n, 0);
     return;

@@ -1,33 +1,81 @@
 #include "jointscan/registration/prepared_target.hpp"
 
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <thread>
+
 #include "jointscan/errors.hpp"
 #include "geometry_on_tree.hpp"
 
 namespace jointscan::registration {
 
+namespace {
+// States of a point's cached surface: not fitted, being stored by one thread, stored.
+constexpr std::uint8_t kNotFitted = 0, kStoring = 1, kStored = 2;
+}  // namespace
+
 struct PreparedTarget::Impl {
-  explicit Impl(const std::vector<Eigen::Vector3d>& p) : points(p), tree(p) {}
+  Impl(const PointCloud& target, const TargetOptions& o)
+      : points(target.points),
+        tree(points),
+        k(std::clamp<int>(o.normal_neighbours, 3, static_cast<int>(points.size()))),
+        viewpoint(o.viewpoint),
+        threads(std::max(1, o.threads)),
+        file_normals(o.use_file_normals && target.has_normals()),
+        normals(file_normals ? target.normals
+                             : std::vector<Eigen::Vector3d>(points.size(), Eigen::Vector3d::Zero())),
+        boundary(points.size(), 0),
+        state(new std::atomic<std::uint8_t>[points.size()]) {
+    for (std::size_t j = 0; j < points.size(); ++j) state[j].store(kNotFitted, std::memory_order_relaxed);
+  }
+
+  // Fits point j's surface (if no thread has stored it yet) and returns it. Fits are
+  // deterministic, so a thread that loses the race to store returns the same values.
+  Surface surface_at(int j, PlaneFitter* fitter) {
+    if (state[j].load(std::memory_order_acquire) == kStored) return {normals[j], boundary[j] != 0};
+    const PlaneFit f = fitter->fit(points[j]);
+    const Surface s{file_normals ? normals[j] : f.normal, f.boundary};
+    std::uint8_t expected = kNotFitted;
+    if (state[j].compare_exchange_strong(expected, kStoring, std::memory_order_acq_rel)) {
+      normals[j] = s.normal;
+      boundary[j] = s.boundary;
+      state[j].store(kStored, std::memory_order_release);
+    }
+    return s;
+  }
+
+  void fit_all() {
+    parallel_blocks(static_cast<int>(points.size()), threads, [&](int begin, int end, int) {
+      PlaneFitter fitter(points, tree, k, viewpoint);
+      for (int j = begin; j < end; ++j) surface_at(j, &fitter);
+    });
+    for (std::size_t j = 0; j < points.size(); ++j)  // stores still under way elsewhere
+      while (state[j].load(std::memory_order_acquire) != kStored) std::this_thread::yield();
+  }
+
   std::vector<Eigen::Vector3d> points;
+  KdTree tree;
+  int k;
+  Eigen::Vector3d viewpoint;
+  int threads;
+  bool file_normals;
   std::vector<Eigen::Vector3d> normals;
   std::vector<char> boundary;
+  std::unique_ptr<std::atomic<std::uint8_t>[]> state;
+  std::once_flag all_fitted;
   double spacing = 0;
   double noise = 0;
-  KdTree tree;
 };
 
 PreparedTarget::PreparedTarget(const PointCloud& target, const TargetOptions& options) {
   if (target.size() < 10)
     throw InputError("the target has " + std::to_string(target.size()) +
                      " points; registration needs at least 10");
-  impl_ = std::make_unique<Impl>(target.points);
-  LocalGeometry g = estimate_local_geometry(target.points, impl_->tree,
-                                            options.normal_neighbours, options.viewpoint,
-                                            options.threads);
-  impl_->normals = options.use_file_normals && target.has_normals() ? target.normals
-                                                                    : std::move(g.normals);
-  impl_->noise = g.noise_sigma;
-  impl_->boundary = std::move(g.boundary);
-  impl_->spacing = estimate_point_spacing(target.points, impl_->tree);
+  impl_ = std::make_unique<Impl>(target, options);
+  impl_->noise = estimate_noise_sigma(impl_->points, impl_->tree, impl_->k, 2000, impl_->threads);
+  impl_->spacing = estimate_point_spacing(impl_->points, impl_->tree, 2000);
 }
 
 PreparedTarget::~PreparedTarget() = default;
@@ -35,16 +83,40 @@ PreparedTarget::PreparedTarget(PreparedTarget&&) noexcept = default;
 PreparedTarget& PreparedTarget::operator=(PreparedTarget&&) noexcept = default;
 
 const std::vector<Eigen::Vector3d>& PreparedTarget::points() const { return impl_->points; }
-const std::vector<Eigen::Vector3d>& PreparedTarget::normals() const { return impl_->normals; }
-const std::vector<char>& PreparedTarget::boundary() const { return impl_->boundary; }
+const std::vector<Eigen::Vector3d>& PreparedTarget::normals() const {
+  std::call_once(impl_->all_fitted, [this] { impl_->fit_all(); });
+  return impl_->normals;
+}
+const std::vector<char>& PreparedTarget::boundary() const {
+  std::call_once(impl_->all_fitted, [this] { impl_->fit_all(); });
+  return impl_->boundary;
+}
 double PreparedTarget::point_spacing() const { return impl_->spacing; }
 double PreparedTarget::noise_sigma() const { return impl_->noise; }
+
+void PreparedTarget::surfaces_at(const std::vector<int>& indices, std::vector<Surface>* surfaces,
+                                 int threads) const {
+  surfaces->resize(indices.size());
+  parallel_blocks(static_cast<int>(indices.size()), threads, [&](int begin, int end, int) {
+    PlaneFitter fitter(impl_->points, impl_->tree, impl_->k, impl_->viewpoint);
+    for (int i = begin; i < end; ++i)
+      (*surfaces)[i] = indices[i] >= 0 ? impl_->surface_at(indices[i], &fitter) : Surface{};
+  });
+}
 
 void PreparedTarget::nearest(const std::vector<Eigen::Vector3d>& queries,
                              std::vector<int>* index, std::vector<double>* squared_distance,
                              int threads) const {
   std::vector<float> d2;
   impl_->tree.knn(queries, 1, index, &d2, threads);
+  squared_distance->assign(d2.begin(), d2.end());
+}
+
+void PreparedTarget::nearest_within(const std::vector<Eigen::Vector3d>& queries,
+                                    double max_distance, std::vector<int>* index,
+                                    std::vector<double>* squared_distance, int threads) const {
+  std::vector<float> d2;
+  impl_->tree.nearest_within(queries, max_distance, index, &d2, threads);
   squared_distance->assign(d2.begin(), d2.end());
 }
 

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -21,6 +22,13 @@ using Vector6d = Eigen::Matrix<double, 6, 1>;
 // turned third of the points, matched at 5-7 sigma while the pose is still off, drag the
 // base of an articulated scan a few degrees.
 constexpr double kCutoff = 2.0;
+
+// A coarse stage's tolerance in units of the final one (see the header).
+constexpr double kCoarseStageTolerance = 5.0;
+
+// The final residuals are computed out to this many inlier thresholds (3 sigma); beyond, a
+// source point is off the target (residual +inf, weight 0; Cauchy would give it < 0.01).
+constexpr double kFinalReach = 10.0;
 
 // Robust scale from the lower quartile of |d|: for Gaussian residuals the 25% quantile of |d|
 // is 0.3186 sigma. Unlike the MAD (50%) it stays a scale of the overlap when up to 3/4 of the
@@ -49,33 +57,54 @@ std::vector<int> iteration_subset(std::size_t n, int max_points) {
   return all;
 }
 
-// Correspondences of transformed source points with the target, and their residuals.
+// Correspondences of transformed source points with the target within a search radius, and
+// their residuals; a point with no target point within the radius has index -1 and
+// residuals +inf.
 struct Matches {
   std::vector<int> target_index;
+  std::vector<PreparedTarget::Surface> surface;  // at the target point
   std::vector<double> plane;  // n.(Tp - q)
   std::vector<double> disc;   // signed distance to the disc of radius rho about q (header)
 };
 
 void match(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget& target, double rho,
-           int threads, Matches* m) {
+           double radius, int threads, Matches* m) {
   std::vector<double> d2;
-  target.nearest(moved, &m->target_index, &d2, threads);
+  target.nearest_within(moved, radius, &m->target_index, &d2, threads);
+  target.surfaces_at(m->target_index, &m->surface, threads);
   const int n = static_cast<int>(moved.size());
   m->plane.resize(n);
   m->disc.resize(n);
   const auto& q = target.points();
-  const auto& normals = target.normals();
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
-  for (int i = begin; i < end; ++i) {
+  for (int i = 0; i < n; ++i) {
     const int j = m->target_index[i];
+    if (j < 0) {
+      m->plane[i] = m->disc[i] = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    const Eigen::Vector3d& normal = m->surface[i].normal;
     const Eigen::Vector3d e = moved[i] - q[j];
-    const double along = normals[j].dot(e);
-    const double tangential = (e - along * normals[j]).norm();
+    const double along = normal.dot(e);
+    const double tangential = (e - along * normal).norm();
     const double off_disc = std::max(0.0, tangential - rho);
     m->plane[i] = along;
     m->disc[i] = std::copysign(std::sqrt(along * along + off_disc * off_disc), along);
   }
-  });
+}
+
+// The matches of the start pose, for its robust scale: bounded searches of growing radius
+// until a quarter of the points have |d| <= radius - rho. Their d is then exact (a point
+// with |d| <= radius - rho has its nearest target point within the radius), and so is the
+// 25% quantile of low_quantile_scale. A start far off needs a few rounds; one near the
+// answer one.
+void match_start(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget& target,
+                 double rho, double extent, int threads, Matches* m) {
+  for (double radius = 4 * rho;; radius *= 4) {
+    match(moved, target, rho, radius, threads, m);
+    const auto exact = std::count_if(m->disc.begin(), m->disc.end(),
+                                     [&](double d) { return std::abs(d) <= radius - rho; });
+    if (static_cast<std::size_t>(exact) > moved.size() / 4 || radius > extent) return;
+  }
 }
 
 // Weighted Gauss-Newton step (twist: rotation omega, translation dt, about the current pose).
@@ -88,7 +117,6 @@ bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget&
   std::vector<Matrix6d> A_part(threads, Matrix6d::Zero());
   std::vector<Vector6d> b_part(threads, Vector6d::Zero());
   const auto& q = target.points();
-  const auto& normals = target.normals();
   parallel_blocks(n, threads, [&](int begin, int end, int t) {
     Matrix6d A = Matrix6d::Zero();
     Vector6d b = Vector6d::Zero();
@@ -97,8 +125,9 @@ bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget&
       const Eigen::Vector3d& p = moved[i];
       const int j = m.target_index[i];
       if (metric == ResidualMetric::point_to_plane) {
+        const Eigen::Vector3d& normal = m.surface[i].normal;
         Vector6d J;
-        J << p.cross(normals[j]), normals[j];
+        J << p.cross(normal), normal;
         A.selfadjointView<Eigen::Upper>().rankUpdate(J, w[i]);
         b -= w[i] * m.plane[i] * J;
       } else {
@@ -133,6 +162,14 @@ Eigen::Isometry3d twist_to_pose(const Vector6d& twist) {
   return dT;
 }
 
+// The diagonal of the box around both point sets: a search radius beyond it is unbounded.
+double extent(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
+  Eigen::AlignedBox3d box;
+  for (const auto& p : a) box.extend(p);
+  for (const auto& p : b) box.extend(p);
+  return box.diagonal().norm();
+}
+
 void transform(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& subset,
                const Eigen::Isometry3d& T, int threads, std::vector<Eigen::Vector3d>* out) {
   const int n = static_cast<int>(subset.size());
@@ -157,11 +194,13 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   // Disc radius: two spacings, so that sampling gaps (beyond the median neighbour distance,
   // e.g. 1 in 16 points of a random sampling) are not mistaken for distance to the surface.
   const double rho = 2.0 * target.point_spacing();
-  const double noise_source = estimate_noise_sigma(source.points, 12, 2000, threads);
-  const double sigma_floor =
-      options.noise_sigma > 0
-          ? options.noise_sigma
-          : std::max(std::hypot(noise_source, target.noise_sigma()), 1e-6 * rho);
+  double sigma_floor = options.noise_sigma;
+  if (sigma_floor <= 0) {
+    const double noise_source = options.source_noise_sigma > 0
+                                    ? options.source_noise_sigma
+                                    : estimate_noise_sigma(source.points, 12, 2000, threads);
+    sigma_floor = std::max(std::hypot(noise_source, target.noise_sigma()), 1e-6 * rho);
+  }
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const int i : subset) centroid += source.points[i];
   centroid /= static_cast<double>(subset.size());
@@ -179,7 +218,16 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   double sigma = 0;
   for (int it = 0; it < options.max_iterations; ++it) {
     transform(source.points, subset, T, threads, &moved);
-    match(moved, target, rho, threads, &m);
+    // Searches reach rho beyond the current cutoff: a point with |d| <= cutoff has its
+    // nearest target point within it, so every weighted pair is found; the others only
+    // enter the scale s(d), which cannot come out below sigma from them (their |d| exceeds
+    // the cutoff, 15 sigma as a 25% quantile), and sigma never grows: the result is that of
+    // unbounded searches.
+    if (it == 0)
+      match_start(moved, target, rho, extent(moved, target.points()), threads, &m);
+    else
+      match(moved, target, rho, kCutoff * kernel_constant(options.kernel) * sigma + rho, threads,
+            &m);
     const double scale = low_quantile_scale(m.disc);
     sigma = it == 0 ? std::max(sigma_floor, scale) : std::max(sigma_floor, std::min(sigma, scale));
     // Beyond kCutoff kernel constants a correspondence carries no weight: the tails of the
@@ -188,15 +236,18 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
     // Pairs with a target point on the target's edge carry no weight either: a source point
     // beyond the overlap finds its nearest neighbour there (Turk & Levoy's rule).
     for (std::size_t i = 0; i < subset.size(); ++i)
-      w[i] = std::abs(m.disc[i]) <= cutoff && !target.boundary()[m.target_index[i]]
+      w[i] = std::abs(m.disc[i]) <= cutoff && !m.surface[i].boundary
                  ? robust_weight(options.kernel, m.disc[i], sigma)
                  : 0.0;
     Vector6d twist;
     if (!solve_step(moved, target, m, w, options.metric, threads, &twist)) break;
     T = twist_to_pose(twist) * T;
     result.iterations = it + 1;
-    const bool small_step = twist.head<3>().norm() < rotation_tolerance &&
-                            twist.tail<3>().norm() < translation_tolerance;
+    // A coarse stage (sigma above the floor) ends at a kCoarseStageTolerance times larger
+    // step: its pose need not be exact, the finer stages move it anyway.
+    const double stage = sigma > sigma_floor ? kCoarseStageTolerance : 1.0;
+    const bool small_step = twist.head<3>().norm() < stage * rotation_tolerance &&
+                            twist.tail<3>().norm() < stage * translation_tolerance;
     if (small_step) {
       if (sigma <= sigma_floor) {
         result.converged = true;
@@ -208,21 +259,22 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
   if (result.iterations == 0) sigma = std::max(sigma, sigma_floor);
 
-  // Residuals and weights of every source point at the final pose and scale.
+  // Residuals and weights of every source point at the final pose and scale, out to
+  // kFinalReach inlier thresholds.
   std::vector<int> all(source.size());
   std::iota(all.begin(), all.end(), 0);
   transform(source.points, all, T, threads, &moved);
-  match(moved, target, rho, threads, &m);
   result.T_target_from_source = T;
   result.sigma = sigma;
   result.inlier_threshold = 3.0 * sigma;
+  match(moved, target, rho, kFinalReach * result.inlier_threshold + rho, threads, &m);
   result.residuals = m.disc;
   result.target_index = m.target_index;
   result.weights.resize(source.size());
   double sum2 = 0;
   std::size_t inliers = 0;
   for (std::size_t i = 0; i < source.size(); ++i) {
-    result.weights[i] = robust_weight(options.kernel, m.disc[i], sigma);
+    result.weights[i] = m.target_index[i] >= 0 ? robust_weight(options.kernel, m.disc[i], sigma) : 0.0;
     if (std::abs(m.disc[i]) < result.inlier_threshold) {
       sum2 += m.disc[i] * m.disc[i];
       ++inliers;

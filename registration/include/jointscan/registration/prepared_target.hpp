@@ -1,6 +1,9 @@
 #pragma once
-// A registration target prepared once (k-d tree, normals, spacing, noise) and reused to
-// register many sources against it.
+// A registration target prepared once (k-d tree, spacing, noise) and reused to register many
+// sources against it. The surface (normal, edge flag) at a target point is fitted when first
+// asked for and kept: an ICP needs it only at the points that are some source point's
+// nearest neighbour, often a fraction of the target. All const members are safe to call from
+// several threads at once.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
@@ -25,15 +28,32 @@ class PreparedTarget {
   PreparedTarget& operator=(PreparedTarget&&) noexcept;
 
   const std::vector<Eigen::Vector3d>& points() const;
+  // Every point's normal (the file's own with TargetOptions::use_file_normals, else
+  // LocalGeometry::normals) and LocalGeometry::boundary flag; the first call fits them all.
   const std::vector<Eigen::Vector3d>& normals() const;
-  const std::vector<char>& boundary() const;  // LocalGeometry::boundary of the points
+  const std::vector<char>& boundary() const;
   double point_spacing() const;  // estimate_point_spacing of the points
-  double noise_sigma() const;    // LocalGeometry::noise_sigma of the points
+  double noise_sigma() const;    // estimate_noise_sigma of the points
+
+  // normals()[j] and boundary()[j] for each j of `indices`, fitting only the points not
+  // fitted yet (with `threads` threads); an index -1 gives a zero normal on the boundary.
+  struct Surface {
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    bool boundary = true;
+  };
+  void surfaces_at(const std::vector<int>& indices, std::vector<Surface>* surfaces,
+                   int threads) const;
 
   // Index of the nearest target point to each query point and the squared distance to it,
   // computed with `threads` threads (exact FLANN k-d tree search).
   void nearest(const std::vector<Eigen::Vector3d>& queries, std::vector<int>* index,
                std::vector<double>* squared_distance, int threads) const;
+  // As nearest(), but only target points within `max_distance` count: index -1 and squared
+  // distance +inf for a query with none. Much faster for queries far from the target (the
+  // search is pruned at the radius): use it when only near matches matter.
+  void nearest_within(const std::vector<Eigen::Vector3d>& queries, double max_distance,
+                      std::vector<int>* index, std::vector<double>* squared_distance,
+                      int threads) const;
 
  private:
   struct Impl;

@@ -27,7 +27,15 @@
 //                  (LocalGeometry::noise_sigma), unless RegistrationOptions::noise_sigma > 0.
 // Termination: converged when the pose change is below tolerance at sigma == sigma_floor;
 // otherwise stops after max_iterations (converged = false). Tolerances: translation
-// 0.01 * point spacing, rotation that divided by the source's RMS radius.
+// 0.01 * point spacing, rotation that divided by the source's RMS radius; a coarse stage
+// (sigma > sigma_floor) ends at 5 times these (its pose need not be exact: the finer stages
+// move it anyway), which saves a third of the iterations at the same final accuracy.
+//
+// Nearest neighbours are searched within rho plus the current weight cutoff (all that can
+// carry weight; see robust_icp.cpp for why the scale is unaffected), the start's within a
+// radius grown until a quarter of the points are matched; the final residuals of all
+// source points out to 10 inlier thresholds. Target normals are fitted only at the target
+// points that are matched (PreparedTarget::surfaces_at).
 #include <Eigen/Geometry>
 #include <vector>
 
@@ -45,6 +53,9 @@ struct RegistrationOptions {
   int max_iterations = 100;
   double anneal_factor = 0.5;  // forced scale reduction per converged stage, in (0, 1)
   double noise_sigma = 0;      // > 0: sigma_floor in the units of the scans; 0: estimated
+  // > 0 (and noise_sigma == 0): the source's own sensor noise, known to the caller (e.g.
+  // LocalGeometry::noise_sigma), which spares estimating it on every call; 0: estimated.
+  double source_noise_sigma = 0;
   // The iterations use a deterministic random subset of at most this many source points
   // (0: all); the final residuals and weights are computed for every source point.
   int max_iteration_points = 4000;
@@ -53,9 +64,11 @@ struct RegistrationOptions {
 
 struct RegistrationResult {
   Eigen::Isometry3d T_target_from_source = Eigen::Isometry3d::Identity();
-  std::vector<double> residuals;  // per source point: signed disc distance d (see above)
-  std::vector<double> weights;    // per source point: robust weight at the final sigma
-  std::vector<int> target_index;  // per source point: its nearest target point
+  // Per source point, out to 10 inlier thresholds from the target surface (farther points are
+  // off the target: residual +inf, weight 0, target_index -1):
+  std::vector<double> residuals;  // signed disc distance d (see above)
+  std::vector<double> weights;    // robust weight at the final sigma
+  std::vector<int> target_index;  // its nearest target point
   double sigma = 0;               // final scale (sigma_floor when converged)
   double inlier_threshold = 0;    // |d| below this is an inlier: 3 * final sigma
   double inlier_rmse = 0;         // RMS of d over inliers
