@@ -92,6 +92,39 @@ TEST(MlRefinement, FlagsRandomOutlierPosesAndStaysAccurate) {
   EXPECT_LT(line_angle_deg(f.axis_a, sim.frame.axis_a), 3.0);
 }
 
+// The Levenberg-Marquardt of the iterative models (Schur elimination of the per-pose joint
+// variables) converges: started from the data (joint_fit_start) and from the true joint, every
+// type reaches the same optimum of its own motion.
+TEST(MlRefinement, ConvergesToTheSameOptimumFromTheDataAndFromTheTruth) {
+  for (JointType type : {JointType::revolute, JointType::helical, JointType::cylindrical, JointType::planar}) {
+    std::mt19937_64 rng(11 + static_cast<int>(type));
+    JointSimulation s = door(60, 60);
+    s.type = type;
+    const SimulatedJoint sim = simulate_joint(s, rng);
+    JointFitOptions options;
+    options.noise = s.gaussian;
+    options.estimate_noise = false;
+    options.robust = false;
+    options.covariance = false;
+    options.chi2_tolerance = 1e-8;
+    const JointFit from_data = fit_joint(type, sim.poses, options);
+    JointFit truth;
+    truth.type = type;
+    truth.axis_a = sim.frame.axis_a, truth.axis_b = sim.frame.axis_b;
+    truth.center_a = sim.frame.center_a, truth.center_b = sim.frame.center_b;
+    truth.outlier.assign(sim.poses.size(), false);
+    const JointFit from_truth = refit_joint(truth, sim.poses, options);
+    EXPECT_NEAR(from_data.chi2, from_truth.chi2, 1e-4) << joint_type_name(type);
+    EXPECT_LT(line_angle_deg(from_data.axis_a, from_truth.axis_a), 1e-4) << joint_type_name(type);
+    EXPECT_LT(line_angle_deg(from_data.axis_b, from_truth.axis_b), 1e-4) << joint_type_name(type);
+    // An optimum at all: chi^2 near its expectation 6N - k (planar's profiled in-plane
+    // translation is among the k and leaves a zero residual).
+    const int n = static_cast<int>(sim.poses.size());
+    const double dof = 6 * n - joint_parameter_count(type, n);
+    EXPECT_NEAR(from_data.chi2, dof, 5 * std::sqrt(2 * dof)) << joint_type_name(type);
+  }
+}
+
 TEST(Crlb, RotationOnlyBoundMatchesMethodMdForAnEvenSpread) {
   std::vector<double> angles;
   const int n = 2001;

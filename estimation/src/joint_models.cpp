@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -84,57 +85,173 @@ class Model {
   double chi2_tolerance = 0.01;
 };
 
-// Every cost here is chi^2 / 2 of whitened residuals, so an absolute tolerance has a fixed
-// meaning: an iteration that lowers chi^2 by less than JointFitOptions::chi2_tolerance (0.01)
-// ends the solve. That moves the parameters by a small fraction of their standard error and
-// BIC (penalty ln 6N per parameter) by nothing; Ceres's relative tolerances would instead keep
-// a fit of hundreds of poses crawling along a direction the data hardly determine (the
-// spherical center of a revolute motion, the axis of a motionless one).
-class Chi2Tolerance final : public ceres::IterationCallback {
- public:
-  explicit Chi2Tolerance(double chi2_tolerance) : cost_tolerance_(0.5 * chi2_tolerance) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
-    const bool converged =
-        summary.iteration > 0 && summary.step_is_successful && summary.cost_change < cost_tolerance_;
-    return converged ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
-  }
+// The iterative models share one structure: every pose's residual (rows values) depends on a few
+// globals and on the pose's own joint variables, so the Gauss-Newton matrix is arrow-shaped. A
+// dedicated Levenberg-Marquardt solves it by eliminating each pose's variables (Schur
+// complement), with no generic sparse machinery: per iteration the pose blocks H_ll, H_lg, g_l
+// and the globals' H_gg, g_g of  H = sum_i w_i J_i^T J_i,  g = sum_i w_i J_i^T r_i  are formed,
+// and with the damped diagonal blocks A = H + lambda diag(H) (diagonal floored at 1e-6)
+//   S = A_gg - sum_i H_lg,i^T A_ll,i^-1 H_lg,i,   S dg = -g_g + sum_i H_lg,i^T A_ll,i^-1 g_l,i,
+//   dl_i = -A_ll,i^-1 (g_l,i + H_lg,i dg).
+// Robust: the Cauchy loss rho(s) = b log(1 + s / b) of s = |r_i|^2 (b = cauchy_scale), by
+// iteratively reweighted Gauss-Newton, w_i = rho'(s_i) = 1 / (1 + s_i / b) (the gradient is exact,
+// so the minimum is the loss's). The trust region follows Ceres's Levenberg-Marquardt: the step
+// quality q = actual / predicted cost decrease accepts a step above 1e-3 and then scales the
+// radius 1/lambda by 1 / max(1/3, 1 - (2q - 1)^3), else divides it by v (doubling v).
+//
+// Every cost is chi^2 / 2 of whitened residuals, so an absolute tolerance has a fixed meaning: an
+// accepted step that lowers chi^2 by less than JointFitOptions::chi2_tolerance (0.01) ends the
+// solve. That moves the parameters by a small fraction of their standard error and BIC (penalty
+// ln 6N per parameter) by nothing; relative tolerances would instead keep a fit of hundreds of
+// poses crawling along a direction the data hardly determine (the spherical center of a revolute
+// motion, the axis of a motionless one).
 
- private:
-  double cost_tolerance_;  // chi^2 / 2
+// The layout of one model's problem, with compile-time sizes: Rows residual values per pose, NG
+// globals in blocks laid end to end, NL joint variables per pose. A held variable (free = 0)
+// keeps a zero Jacobian column and a unit diagonal, so its step is exactly zero.
+template <int Rows, int NG, int NL>
+struct ArrowLayout {
+  std::vector<double*> global_blocks;
+  std::vector<int> global_block_sizes;  // summing to NG
+  Eigen::Matrix<double, NG, 1> global_free = Eigen::Matrix<double, NG, 1>::Ones();
+  Eigen::Matrix<double, NL, 1> latent_free = Eigen::Matrix<double, NL, 1>::Ones();
 };
 
-ceres::Solver::Options solver_options(Chi2Tolerance* chi2_tolerance) {
-  ceres::Solver::Options o;
-  // Sparse Cholesky of the arrow-shaped normal equations (per-pose joint variables, a few
-  // globals): 12-18% less work than Ceres's generic (unspecialised) dense Schur elimination for
-  // these block sizes.
-  o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  o.max_num_iterations = 20;
-  o.function_tolerance = 1e-9;
-  o.gradient_tolerance = 1e-12;
-  o.parameter_tolerance = 1e-10;
-  o.callbacks.push_back(chi2_tolerance);
-  o.num_threads = 1;
-  o.logging_type = ceres::SILENT;
-  return o;
+// Evaluate(i, residuals, jacobians): pose i's residual and, when jacobians is not null, the
+// row-major Jacobians of every global block then of its joint-variable block (Ceres's
+// CostFunction convention). Latent(i): pose i's joint-variable block.
+template <int Rows, int NG, int NL, class Evaluate, class Latent>
+void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double cauchy_b,
+                 double chi2_tolerance, Evaluate evaluate, Latent latent) {
+  static_assert(NL <= NG, "the joint-variable block's Jacobian uses the globals' buffer size");
+  constexpr int kMaxIterations = 20;
+  using MatG = Eigen::Matrix<double, NG, NG>;
+  using VecG = Eigen::Matrix<double, NG, 1>;
+  using MatL = Eigen::Matrix<double, NL, NL>;
+  using VecL = Eigen::Matrix<double, NL, 1>;
+  using MatLG = Eigen::Matrix<double, NL, NG>;
+  using VecR = Eigen::Matrix<double, Rows, 1>;
+  using MatJ = Eigen::Matrix<double, Rows, NG + NL>;
+  const int m = static_cast<int>(poses.size());
+  const int num_blocks = static_cast<int>(layout.global_blocks.size());
+  std::array<double*, NG> global_value;  // global column -> its value
+  for (int b = 0, c = 0; b < num_blocks; ++b)
+    for (int k = 0; k < layout.global_block_sizes[b]; ++k) global_value[c++] = layout.global_blocks[b] + k;
+  const auto weight = [&](double s) { return cauchy_b > 0 ? 1.0 / (1.0 + s / cauchy_b) : 1.0; };
+  const auto loss = [&](double s) { return cauchy_b > 0 ? cauchy_b * std::log1p(s / cauchy_b) : s; };
+  const auto cost = [&]() {
+    double c = 0;
+    VecR residual;
+    for (int i : poses) {
+      evaluate(i, residual.data(), nullptr);
+      c += loss(residual.squaredNorm());
+    }
+    return 0.5 * c;
+  };
+  // Per pose: the Jacobian (globals, then joint variables; held columns zero), the residual,
+  // the loss weight, and the blocks of the elimination.
+  std::vector<MatJ> J(m);
+  std::vector<VecR> r(m);
+  std::vector<double> w(m);
+  std::vector<MatL> H_ll(m), A_ll_inv(m);
+  std::vector<MatLG> H_lg(m);
+  std::vector<VecL> g_l(m), step_l(m);
+  using RowMajor = Eigen::Matrix<double, Rows, Eigen::Dynamic, Eigen::RowMajor, Rows, NG>;
+  std::vector<RowMajor> block_jacobian(num_blocks + 1);
+  std::vector<double*> jacobian_ptr(num_blocks + 1);
+  for (int b = 0; b < num_blocks; ++b) block_jacobian[b].resize(Rows, layout.global_block_sizes[b]);
+  block_jacobian[num_blocks].resize(Rows, NL);
+  for (int b = 0; b <= num_blocks; ++b) jacobian_ptr[b] = block_jacobian[b].data();
+  const auto linearise = [&]() {
+    for (int k = 0; k < m; ++k) {
+      evaluate(poses[k], r[k].data(), jacobian_ptr.data());
+      w[k] = weight(r[k].squaredNorm());
+      for (int b = 0, c = 0; b <= num_blocks; ++b) {
+        J[k].middleCols(c, block_jacobian[b].cols()) = block_jacobian[b];
+        c += static_cast<int>(block_jacobian[b].cols());
+      }
+      J[k].template leftCols<NG>() *= layout.global_free.asDiagonal();
+      J[k].template rightCols<NL>() *= layout.latent_free.asDiagonal();
+    }
+  };
+  const auto move = [&](const VecG& step_g, double sign) {
+    for (int c = 0; c < NG; ++c) *global_value[c] += sign * step_g[c];
+    for (int k = 0; k < m; ++k) Eigen::Map<VecL>(latent(poses[k])) += sign * step_l[k];
+  };
+  linearise();
+  double current = 0;
+  for (int k = 0; k < m; ++k) current += 0.5 * loss(r[k].squaredNorm());
+  double radius = 1e4, v = 2;
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    MatG H_gg = MatG::Zero();
+    VecG g_g = VecG::Zero();
+    for (int k = 0; k < m; ++k) {
+      const auto Jg = J[k].template leftCols<NG>();
+      const auto Jl = J[k].template rightCols<NL>();
+      H_gg.noalias() += w[k] * Jg.transpose() * Jg;
+      g_g.noalias() += w[k] * Jg.transpose() * r[k];
+      H_ll[k].noalias() = w[k] * Jl.transpose() * Jl;
+      H_lg[k].noalias() = w[k] * Jl.transpose() * Jg;
+      g_l[k].noalias() = w[k] * Jl.transpose() * r[k];
+    }
+    const double lambda = 1.0 / radius;
+    MatG S = H_gg;
+    S.diagonal() += lambda * H_gg.diagonal().cwiseMax(1e-6) + (VecG::Ones() - layout.global_free);
+    VecG b = -g_g;
+    for (int k = 0; k < m; ++k) {
+      MatL A = H_ll[k];
+      A.diagonal() += lambda * H_ll[k].diagonal().cwiseMax(1e-6) + (VecL::Ones() - layout.latent_free);
+      A_ll_inv[k] = A.inverse();
+      const MatLG X = A_ll_inv[k] * H_lg[k];
+      S.noalias() -= H_lg[k].transpose() * X;
+      b.noalias() += X.transpose() * g_l[k];
+    }
+    const VecG step_g = S.ldlt().solve(b);
+    double predicted = 0;  // model decrease -(g^T d + 1/2 |J d|_w^2), undamped
+    double step_norm2 = step_g.squaredNorm(), value_norm2 = 0;
+    for (int c = 0; c < NG; ++c) value_norm2 += *global_value[c] * *global_value[c];
+    for (int k = 0; k < m; ++k) {
+      step_l[k].noalias() = -A_ll_inv[k] * (g_l[k] + H_lg[k] * step_g);
+      const VecR Jd = J[k].template leftCols<NG>() * step_g + J[k].template rightCols<NL>() * step_l[k];
+      predicted -= w[k] * (r[k].dot(Jd) + 0.5 * Jd.squaredNorm());
+      step_norm2 += step_l[k].squaredNorm();
+      value_norm2 += Eigen::Map<const VecL>(latent(poses[k])).squaredNorm();
+    }
+    if (!(predicted > 0)) break;  // at a stationary point
+    move(step_g, 1.0);
+    const double trial = cost();
+    const double quality = (current - trial) / predicted;
+    if (std::isfinite(trial) && quality > 1e-3) {
+      const double change = current - trial;
+      current = trial;
+      radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+      v = 2;
+      // Ends: chi^2 change below the tolerance, or relative changes of cost or parameters at
+      // rounding level.
+      if (change < 0.5 * chi2_tolerance || change <= 1e-9 * (current + change)) break;
+      if (step_norm2 <= 1e-20 * (value_norm2 + 1e-10)) break;
+      linearise();
+      continue;
+    }
+    move(step_g, -1.0);
+    radius /= v;
+    v *= 2;
+  }
 }
 
 // The solve of every iterative model, in two passes: the active poses fit every parameter
 // (with the robust loss if asked), then each other pose only its own joint variables, with the
-// globals held by `configure`. `add_block(problem, i, robust)` adds pose i's residual;
-// `configure(problem, globals_held)` sets the manifolds and constant blocks of a pass.
-template <class AddBlock, class Configure>
-void solve_inliers_then_others(const std::vector<bool>& active, bool robust, double chi2_tolerance,
-                               AddBlock add_block, Configure configure) {
-  Chi2Tolerance tolerance(chi2_tolerance);
+// globals held.
+template <int Rows, int NG, int NL, class Evaluate, class Latent>
+void solve_inliers_then_others(ArrowLayout<Rows, NG, NL> layout, const std::vector<bool>& active, bool robust,
+                               double cauchy_b, double chi2_tolerance, Evaluate evaluate, Latent latent) {
   for (bool inliers : {true, false}) {
-    ceres::Problem problem;
+    std::vector<int> poses;
     for (std::size_t i = 0; i < active.size(); ++i)
-      if (active[i] == inliers) add_block(&problem, static_cast<int>(i), robust && inliers);
-    if (problem.NumResidualBlocks() == 0) continue;
-    configure(&problem, !inliers);
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options(&tolerance), &problem, &summary);
+      if (active[i] == inliers) poses.push_back(static_cast<int>(i));
+    if (poses.empty()) continue;
+    if (!inliers) layout.global_free.setZero();
+    solve_arrow(layout, poses, robust && inliers ? cauchy_b : 0.0, chi2_tolerance, evaluate, latent);
   }
 }
 
@@ -468,10 +585,6 @@ Eigen::Matrix3d start_rotations(const std::vector<RigidPose>& poses, const Eigen
   return G;
 }
 
-ceres::LossFunction* robust_loss(JointType type, bool robust) {
-  return robust ? new ceres::CauchyLoss(std::sqrt(cauchy_scale(type))) : nullptr;
-}
-
 class AxisModel final : public Model {
  public:
   AxisModel(JointType type, const std::vector<RigidPose>& poses, const RevoluteJoint& start,
@@ -506,9 +619,20 @@ class AxisModel final : public Model {
   void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
     reanchor();
     noise_ = noise;
+    ArrowLayout<6, kNumAxisGlobals, 2> layout;
+    layout.global_blocks = {g_};
+    layout.global_block_sizes = {kNumAxisGlobals};
+    layout.global_free.setZero();
+    for (int c : free_globals()) layout.global_free[c] = 1;
+    layout.latent_free.setZero();
+    for (int c : latent_columns()) layout.latent_free[c] = 1;
     solve_inliers_then_others(
-        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
-        [this](ceres::Problem* problem, bool globals_held) { configure(problem, globals_held); });
+        layout, active, robust, cauchy_scale(type_), chi2_tolerance,
+        [this](int i, double* r, double** J) {
+          const double* x[] = {g_, &latent_[2 * i]};
+          AxisCost(poses_[i], &frame_, &noise_).Evaluate(x, r, J);
+        },
+        [this](int i) { return &latent_[2 * i]; });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {
@@ -563,33 +687,18 @@ class AxisModel final : public Model {
     return n == 0 ? 0.0 : lb().dot(mean / n - cb());
   }
 
-  void add_block(ceres::Problem* problem, int i, bool robust) {
-    problem->AddResidualBlock(new AxisCost(poses_[i], &frame_, &noise_), robust_loss(type_, robust), g_,
-                              &latent_[2 * i]);
+  // The globals that move: all but the cb offset along the axis for cylindrical (d_i slides)
+  // and the pitch for all but helical.
+  std::vector<int> free_globals() const {
+    std::vector<int> free;
+    for (int c = 0; c < kNumAxisGlobals; ++c)
+      if (!(type_ == JointType::cylindrical && c == kCb + 2) && !(type_ != JointType::helical && c == kPitch))
+        free.push_back(c);
+    return free;
   }
-
-  // The globals this type holds fixed: the cb offset along the axis (cylindrical: d_i slides),
-  // the pitch (all but helical).
-  std::vector<int> fixed_globals() const {
-    std::vector<int> fixed;
-    if (type_ == JointType::cylindrical) fixed.push_back(kCb + 2);
-    if (type_ != JointType::helical) fixed.push_back(kPitch);
-    return fixed;
-  }
-
-  // The parameters each type holds fixed; `latents_only` fixes all globals.
-  void configure(ceres::Problem* problem, bool latents_only) {
-    const std::vector<int> fixed = fixed_globals();
-    if (!fixed.empty()) problem->SetManifold(g_, new ceres::SubsetManifold(kNumAxisGlobals, fixed));
-    if (type_ != JointType::cylindrical) {
-      std::vector<double*> blocks;
-      problem->GetParameterBlocks(&blocks);
-      for (double* b : blocks)
-        if (b >= latent_.data() && b < latent_.data() + latent_.size())
-          problem->SetManifold(b, new ceres::SubsetManifold(2, {1}));
-    }
-    if (latents_only)
-      problem->SetParameterBlockConstant(g_);
+  // The joint variables of each pose that move: theta_i, and d_i for cylindrical.
+  std::vector<int> latent_columns() const {
+    return type_ == JointType::cylindrical ? std::vector<int>{0, 1} : std::vector<int>{0};
   }
 
   JointType type_;
@@ -603,11 +712,8 @@ class AxisModel final : public Model {
 bool AxisModel::information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) {
   reanchor();
   noise_ = noise;
-  const std::vector<int> fixed = fixed_globals();
-  std::vector<int> globals;  // the free ones
-  for (int c = 0; c < kNumAxisGlobals; ++c)
-    if (std::find(fixed.begin(), fixed.end(), c) == fixed.end()) globals.push_back(c);
-  const std::vector<int> latents = type_ == JointType::cylindrical ? std::vector<int>{0, 1} : std::vector<int>{0};
+  const std::vector<int> globals = free_globals();
+  const std::vector<int> latents = latent_columns();
   return schur_information(active, [&](int i) {
     return pose_jacobian(AxisCost(poses_[i], &frame_, &noise_), {g_, &latent_[2 * i]}, globals, latents);
   }, info);
@@ -706,12 +812,16 @@ class PlanarModel final : public Model {
   void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) override {
     reanchor();
     noise_ = noise;
+    ArrowLayout<4, 5, 1> layout;
+    layout.global_blocks = {p_, q_, &h_};
+    layout.global_block_sizes = {2, 2, 1};
     solve_inliers_then_others(
-        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
-        [this](ceres::Problem* problem, bool globals_held) {
-          if (globals_held)
-            for (double* b : {p_, q_, &h_}) problem->SetParameterBlockConstant(b);
-        });
+        layout, active, robust, cauchy_scale(JointType::planar), chi2_tolerance,
+        [this](int i, double* r, double** J) {
+          const double* x[] = {p_, q_, &h_, &theta_[i]};
+          PlanarCost(poses_[i], &frame_, &noise_).Evaluate(x, r, J);
+        },
+        [this](int i) { return &theta_[i]; });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {
@@ -743,10 +853,6 @@ class PlanarModel final : public Model {
     frame_.anchor(frame_.la(p_), frame_.Q(q_), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
     std::fill(p_, p_ + 2, 0.0);
     std::fill(q_, q_ + 2, 0.0);
-  }
-  void add_block(ceres::Problem* problem, std::size_t i, bool robust) {
-    problem->AddResidualBlock(new PlanarCost(poses_[i], &frame_, &noise_), robust_loss(JointType::planar, robust),
-                              p_, q_, &h_, &theta_[i]);
   }
 
   const std::vector<RigidPose>& poses_;
@@ -825,12 +931,16 @@ class SphericalModel final : public Model {
     reanchor();
     noise_ = noise;
     // The active poses fit the centers; the others then only their own rotation.
+    ArrowLayout<6, 6, 3> layout;
+    layout.global_blocks = {ca_, cb_};
+    layout.global_block_sizes = {3, 3};
     solve_inliers_then_others(
-        active, robust, chi2_tolerance, [this](ceres::Problem* problem, int i, bool r) { add_block(problem, i, r); },
-        [this](ceres::Problem* problem, bool globals_held) {
-          if (globals_held)
-            for (double* b : {ca_, cb_}) problem->SetParameterBlockConstant(b);
-        });
+        layout, active, robust, cauchy_scale(JointType::spherical), chi2_tolerance,
+        [this](int i, double* r, double** J) {
+          const double* x[] = {ca_, cb_, &d_[3 * i]};
+          SphericalCost(poses_[i], &R0_[i], &noise_).Evaluate(x, r, J);
+        },
+        [this](int i) { return &d_[3 * i]; });
   }
 
   void residual(int i, double* rot2, double* trans2) const override {
@@ -858,10 +968,6 @@ class SphericalModel final : public Model {
   void reanchor() {
     for (std::size_t i = 0; i < poses_.size(); ++i) R0_[i] = rotation(static_cast<int>(i));
     std::fill(d_.begin(), d_.end(), 0.0);
-  }
-  void add_block(ceres::Problem* problem, std::size_t i, bool robust) {
-    problem->AddResidualBlock(new SphericalCost(poses_[i], &R0_[i], &noise_),
-                              robust_loss(JointType::spherical, robust), ca_, cb_, &d_[3 * i]);
   }
 
   const std::vector<RigidPose>& poses_;
