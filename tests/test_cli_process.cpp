@@ -130,9 +130,10 @@ TEST_F(ProcessPliers, MatchesTheGroundTruth) {
   for (const auto& row : counts)
     for (std::size_t c : row) total += c;
   const double label_accuracy = static_cast<double>(right) / total;
-  // Issue 6 asks for 97%; points on a plate that turns within its own plane (the pliers'
-  // halves near the rivet) are not told apart yet (about 94%).
-  EXPECT_GE(label_accuracy, 0.90);
+  // Issue 6 asks for 97%; points on surfaces that each part's motion leaves on themselves
+  // (the pivot bosses and the rivet, symmetric about the axis) are not told apart yet
+  // (96.3%). This bound guards what is reached.
+  EXPECT_GE(label_accuracy, 0.955);
 
   const Eigen::Vector3d axis = vec(report["joint"]["axis"]).normalized();
   const Eigen::Vector3d true_axis = vec(truth["axis_dir"]).normalized();

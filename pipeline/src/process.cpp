@@ -7,6 +7,8 @@
 #include <numeric>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
+
 #include "jointscan/errors.hpp"
 #include "jointscan/pipeline/joint_estimate.hpp"
 #include "jointscan/pipeline/mesh.hpp"
@@ -42,6 +44,12 @@ constexpr double kMinJointRangeDeg = 1.0;
 // Below this range the axis is weakly determined (the paper's hard case is ~30 deg).
 constexpr double kSmallJointRangeDeg = 15.0;
 constexpr int kMaxRelabelRounds = 2;
+// At least this fraction of the scans with part poses that the joint does not explain: no joint.
+constexpr double kMaxOutlierPoseFraction = 0.25;
+// An axis whose point the part poses fix only to this fraction of the object's size (1 sigma,
+// of the reference scan's bounding-box diagonal) is no result: a helical or cylindrical joint
+// fits the poses of a failed tracking with an axis anywhere (good tracking: under 1%).
+constexpr double kMaxAxisPointSigmaFraction = 0.05;
 // Registration works on an even subsample of each cloud: its result is a transform, and a few
 // thousand points determine it as well as all of them (the labels come from segmentation).
 constexpr std::size_t kRegistrationPoints = 4000;
@@ -122,23 +130,23 @@ registration::TargetOptions target_options(int threads) {
 }
 
 // Per point of `source` mapped by T_target_from_source: the squared distance to its nearest
-// target point (infinity where the target has none).
+// target point, infinity where the target has none within `max_distance` (every caller only
+// asks whether a point is near: the bounded search skips the far ones' long descents).
 std::vector<double> nearest_squared_distances(const PointCloud& source, const PreparedTarget& target,
-                                              const Eigen::Isometry3d& T_target_from_source) {
+                                              const Eigen::Isometry3d& T_target_from_source,
+                                              double max_distance) {
   std::vector<Eigen::Vector3d> queries(source.size());
   for (std::size_t k = 0; k < source.size(); ++k) queries[k] = T_target_from_source * source.points[k];
   std::vector<int> index;
   std::vector<double> d2;
-  target.nearest(queries, &index, &d2, 1);
-  for (std::size_t k = 0; k < source.size(); ++k)
-    if (index[k] < 0) d2[k] = std::numeric_limits<double>::infinity();
+  target.nearest_within(queries, max_distance, &index, &d2, 1);
   return d2;
 }
 
 // Per point of `source`: does T_target_from_source put it within `distance` of a target point?
 std::vector<std::uint8_t> points_on(const PointCloud& source, const PreparedTarget& target,
                                     const Eigen::Isometry3d& T_target_from_source, double distance) {
-  const std::vector<double> d2 = nearest_squared_distances(source, target, T_target_from_source);
+  const std::vector<double> d2 = nearest_squared_distances(source, target, T_target_from_source, distance);
   std::vector<std::uint8_t> on(source.size());
   for (std::size_t k = 0; k < source.size(); ++k) on[k] = d2[k] <= distance * distance;
   return on;
@@ -168,7 +176,7 @@ struct Fit {
 double soft_overlap(const PointCloud& source, const PreparedTarget& target,
                     const Eigen::Isometry3d& T_target_from_source, double distance) {
   double score = 0;
-  for (double d2 : nearest_squared_distances(source, target, T_target_from_source))
+  for (double d2 : nearest_squared_distances(source, target, T_target_from_source, distance))
     score += std::max(0.0, 1.0 - d2 / (distance * distance));
   return score;
 }
@@ -217,12 +225,14 @@ Eigen::Isometry3d maximise_overlap(const PointCloud& source, const PreparedTarge
 }
 
 // The robust ICP from each start; the result with the best score, its overlap then maximised
-// and the ICP run once more from there (see maximise_overlap).
-Fit best_registration(const PointCloud& source, const PreparedTarget& target,
+// and the ICP run once more from there (see maximise_overlap). `source_noise` is the sensor
+// noise of the scan `source` comes from (Scan::noise), so that no call re-estimates it.
+Fit best_registration(const PointCloud& source, double source_noise, const PreparedTarget& target,
                       const std::vector<Eigen::Isometry3d>& starts, double match_distance,
                       Fit best = {}) {
   registration::RegistrationOptions options;
   options.threads = 1;
+  options.source_noise_sigma = source_noise;
   auto run = [&](const Eigen::Isometry3d& start) {
     RegistrationResult r = registration::register_robust(source, target, start, options);
     // From a far start the annealing can use up the iterations while the pose still moves:
@@ -248,7 +258,7 @@ Fit best_registration(const PointCloud& source, const PreparedTarget& target,
 // of `source` on `target`; replaces `fit` when it scores better. Skipped when `fit` already
 // puts kConfidentOverlap of the source on the target (a symmetric or partial global match
 // could otherwise outscore a right but partial overlap).
-Fit better_with_global(const PointCloud& source, const PointCloud& coarse_source,
+Fit better_with_global(const PointCloud& source, double source_noise, const PointCloud& coarse_source,
                        const PreparedTarget& target, const PointCloud& coarse_target,
                        double match_distance, Fit fit) {
   registration::GlobalAlignmentOptions global;
@@ -256,7 +266,7 @@ Fit better_with_global(const PointCloud& source, const PointCloud& coarse_source
   if (fit.score >= kConfidentOverlap) return fit;  // the ICP from the given starts found it
   const auto coarse = registration::align_globally(coarse_source, coarse_target, global);
   if (!coarse.found) return fit;
-  return best_registration(source, target, {coarse.T_target_from_source}, match_distance, fit);
+  return best_registration(source, source_noise, target, {coarse.T_target_from_source}, match_distance, fit);
 }
 
 std::size_t count_label(const std::vector<std::int32_t>& labels, std::int32_t part) {
@@ -300,12 +310,45 @@ void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels,
       if (j != i) append_points(model, parts[j], (*T_ref_from_scan)[j]);
     if (model.size() < kMinScanPoints) return;
     const PreparedTarget target(model, target_options(1));
-    const Fit fit = best_registration(parts[i], target, {(*T_ref_from_scan)[i]}, match_distance);
+    const Fit fit = best_registration(parts[i], scans[i].noise, target, {(*T_ref_from_scan)[i]}, match_distance);
     refined[i] = fit.T_target_from_source;
     (*rms)[i] = fit.rmse;
   });
   const Eigen::Isometry3d gauge = refined[r].inverse();
   for (int i = 0; i < n; ++i) (*T_ref_from_scan)[i] = gauge * refined[i];
+}
+
+// Joint motions to start the first tracking step from, where no neighbour's joint motion is
+// known yet: turns by +-15, +-30, +-45 deg about lines through the centroid of the contact
+// between the parts in the reference scan (moving points within `contact_distance` of a base
+// point), along each principal direction of that contact. A hinge touches its base along its
+// axis (a line of contact), a door closed in its frame along its rim (whose longest principal
+// direction is the hinge side); a turn about a parallel line is a few ICP steps from the truth.
+std::vector<Eigen::Isometry3d> contact_turns(const PointCloud& base, const PointCloud& moving,
+                                             double contact_distance) {
+  if (base.size() < kMinScanPoints || moving.size() < kMinScanPoints) return {};
+  const PreparedTarget target(base, target_options(1));
+  const std::vector<double> d2 =
+      nearest_squared_distances(moving, target, Eigen::Isometry3d::Identity(), contact_distance);
+  std::vector<Eigen::Vector3d> contact;
+  for (std::size_t k = 0; k < moving.size(); ++k)
+    if (std::isfinite(d2[k])) contact.push_back(moving.points[k]);
+  if (contact.size() < 3) contact = moving.points;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : contact) c += p;
+  c /= static_cast<double>(contact.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const auto& p : contact) covariance += (p - c) * (p - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  std::vector<Eigen::Isometry3d> turns;
+  for (int axis = 0; axis < 3; ++axis)
+    for (double deg : {15.0, -15.0, 30.0, -30.0, 45.0, -45.0}) {
+      Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+      G.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, eigen.eigenvectors().col(axis)).toRotationMatrix();
+      G.translation() = c - G.linear() * c;
+      turns.push_back(G);
+    }
+  return turns;
 }
 
 }  // namespace
@@ -365,8 +408,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     const std::vector<int> order = outward_order(n, r);
     auto link = [&](int i, int nb) {
       const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
-      const Fit fit = best_registration(source, targets[nb], {Eigen::Isometry3d::Identity()}, match_distance);
-      return better_with_global(source, subsample(scans[i].cloud, 4 * kRegistrationPoints), targets[nb],
+      const Fit fit =
+          best_registration(source, scans[i].noise, targets[nb], {Eigen::Isometry3d::Identity()}, match_distance);
+      return better_with_global(source, scans[i].noise, subsample(scans[i].cloud, 4 * kRegistrationPoints), targets[nb],
                                 subsample(scans[nb].cloud, 4 * kRegistrationPoints), match_distance, fit);
     };
     // Also each scan straight onto the reference from the identity: the object may have been
@@ -377,7 +421,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       const int i = order[o];
       progress.scan("align", i, n, scans[i].file);
       links[i] = link(i, towards_reference(i, r));
-      direct[i] = best_registration(subsample(scans[i].cloud, kRegistrationPoints), targets[r],
+      direct[i] = best_registration(subsample(scans[i].cloud, kRegistrationPoints), scans[i].noise, targets[r],
                                     {Eigen::Isometry3d::Identity()}, match_distance);
     });
     std::vector<std::vector<std::uint8_t>> on_chain(n);  // each scan's points on the chained part
@@ -403,10 +447,10 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         const PreparedTarget part(chained, target_options(1));
         const PointCloud source = subsample(scans[i].cloud, kRegistrationPoints);
         // From the link and from the direct alignment, each refined on the chained part.
-        Fit fit = best_registration(source, part, {T_nb_from_i}, match_distance);
+        Fit fit = best_registration(source, scans[i].noise, part, {T_nb_from_i}, match_distance);
         if (nb != r) {
           const Fit via_reference = best_registration(
-              source, part, {T_ref_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
+              source, scans[i].noise, part, {T_ref_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
           if (via_reference.score > fit.score) fit = via_reference;
         }
         T_nb_from_i = fit.T_target_from_source;
@@ -465,6 +509,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   if (no_joint.empty()) {
     PointCloud model = subsample(part_points(scans[r].cloud, labels[r], kMoving), kRegistrationPoints);
     T_ref_from_moving[r] = Eigen::Isometry3d::Identity();
+    const std::vector<Eigen::Isometry3d> first_turns =
+        contact_turns(subsample(part_points(scans[r].cloud, labels[r], kBase), 4 * kRegistrationPoints),
+                      model, 3.0 * spacing);
     for (int i : outward_order(n, r)) {
       progress.scan("track", i, n, scans[i].file);
       const PointCloud moving =
@@ -479,9 +526,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         const int nb2 = towards_reference(nb, r);
         const Eigen::Isometry3d D_nb2 = T_ref_from_moving[nb2] * T_ref_from_base[nb2].inverse();
         starts.push_back(D_nb * D_nb2.inverse() * D_nb * T_ref_from_base[i]);
+      } else {
+        for (const auto& G : first_turns) starts.push_back(G * T_ref_from_base[i]);
       }
       const PreparedTarget target(model, target_options(1));
-      const Fit fit = best_registration(moving, target, starts, match_distance);
+      const Fit fit = best_registration(moving, scans[i].noise, target, starts, match_distance);
       T_ref_from_moving[i] = fit.T_target_from_source;
       append_points(model, moving, T_ref_from_moving[i]);
     }
@@ -535,10 +584,28 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     if (no_joint.empty() && !joint.outlier_poses.empty()) {
       std::string list;
       for (int k : joint.outlier_poses) list += (list.empty() ? "" : ", ") + scans[order[k]].file;
-      const std::string w = "the joint does not explain the part poses of " + list +
-                            " (outliers, left out of the estimate)";
-      progress.warn(w);
-      report.warnings.push_back(w);
+      // A joint that leaves kMaxOutlierPoseFraction of the scans out or more fits the
+      // few it keeps (a helical or cylindrical joint fits almost any 3 or 4 poses), not the object.
+      if (joint.outlier_poses.size() >= kMaxOutlierPoseFraction * poses.size()) {
+        no_joint = "no joint explains the part poses: " + std::to_string(joint.outlier_poses.size()) +
+                   " of " + std::to_string(poses.size()) + " scans are outliers to the best fit (" + list +
+                   "), the part tracking failed";
+      } else {
+        const std::string w = "the joint does not explain the part poses of " + list +
+                              " (outliers, left out of the estimate)";
+        progress.warn(w);
+        report.warnings.push_back(w);
+      }
+    }
+    if (no_joint.empty() && joint.has_axis) {
+      Eigen::AlignedBox3d box;
+      for (const auto& p : scans[r].cloud.points) box.extend(p);
+      const double size = box.diagonal().norm();
+      if (!(joint.uncertainty_center <= kMaxAxisPointSigmaFraction * size))
+        no_joint = "the part poses do not determine the joint: the " + joint.type +
+                   " axis's position is uncertain by " + fmt(joint.uncertainty_center, 6) + " (1 sigma, " +
+                   fmt(100 * joint.uncertainty_center / size, 1) + "% of the object's size " +
+                   fmt(size, 6) + "), the part tracking failed";
     }
   }
   JointReport& jr = report.joint;

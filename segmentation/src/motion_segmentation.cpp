@@ -5,6 +5,7 @@
 #include <pcl/point_types.h>
 
 #include <array>
+#include <cmath>
 #include <deque>
 #include <numeric>
 
@@ -18,6 +19,7 @@ namespace jointscan::segmentation {
 namespace {
 
 constexpr int kGraphNeighbours = 8;
+constexpr double kSmoothEdgeDeg = 30.0;  // normals of one smooth surface's neighbours
 constexpr std::int32_t kUndecided = -1;
 constexpr std::size_t kMinTreePoints = 10;  // PreparedTarget's minimum
 
@@ -36,12 +38,13 @@ struct PointTree {
     target = std::make_unique<registration::PreparedTarget>(cloud, options);
   }
 
-  // Per query, the index of its nearest point, or -1 when the scan has too few points.
-  std::vector<int> nearest(const std::vector<Eigen::Vector3d>& queries) const {
+  // Per query, the index of its nearest point within `max_distance`, or -1 when there is none
+  // or the scan has too few points (the bounded search prunes the far queries' descents).
+  std::vector<int> nearest_within(const std::vector<Eigen::Vector3d>& queries, double max_distance) const {
     std::vector<int> index(queries.size(), -1);
     if (!target) return index;
     std::vector<double> d2;
-    target->nearest(queries, &index, &d2, 1);
+    target->nearest_within(queries, max_distance, &index, &d2, 1);
     return index;
   }
 };
@@ -74,7 +77,7 @@ struct MotionSegmenter::Impl {
       const ScanGeometry& sj = scans[j];
       std::vector<Eigen::Vector3d> queries(si.points.size());
       for (std::size_t k = 0; k < si.points.size(); ++k) queries[k] = T_j_from_i * si.points[k];
-      const std::vector<int> nearest = trees[j]->nearest(queries);
+      const std::vector<int> nearest = trees[j]->nearest_within(queries, max_distance);
       for (std::size_t k = 0; k < si.points.size(); ++k) {
         const Eigen::Vector3d& q = queries[k];
         const int x = nearest[k];
@@ -95,8 +98,10 @@ struct MotionSegmenter::Impl {
   std::vector<std::int32_t> regularise(int i, std::vector<std::int32_t> labels) const {
     const auto& g = graph[i];
     const std::size_t n = labels.size();
-    // Majority filter on decided points: isolated decisions against a clear neighbourhood
-    // majority flip (one synchronous pass).
+    // Majority filter on decided points (one synchronous pass): decisions against a clear
+    // neighbourhood majority flip; a decision that no neighbour shares is dropped (inside an
+    // ambiguous region, e.g. a disc turning about its own centre, a lone decision is noise
+    // and would otherwise claim the region around it in the growth below).
     std::vector<std::int32_t> filtered = labels;
     for (std::size_t k = 0; k < n; ++k) {
       if (labels[k] == kUndecided) continue;
@@ -106,20 +111,38 @@ struct MotionSegmenter::Impl {
         (labels[nb] == labels[k] ? same : other)++;
       }
       if (other > 2 * same + 1) filtered[k] = labels[k] == kBase ? kMoving : kBase;
+      else if (same == 0) filtered[k] = kUndecided;
     }
     labels.swap(filtered);
     // Breadth-first growth: each undecided point takes the label of the decided point it is
-    // first reached from (nearest seed in graph hops).
-    std::deque<int> queue;
-    for (std::size_t k = 0; k < n; ++k)
-      if (labels[k] != kUndecided) queue.push_back(static_cast<int>(k));
-    while (!queue.empty()) {
-      const int k = queue.front();
-      queue.pop_front();
-      for (int nb : g[k]) {
-        if (nb < 0 || labels[nb] != kUndecided) continue;
-        labels[nb] = labels[k];
-        queue.push_back(nb);
+    // first reached from (nearest seed in graph hops), first along smooth surface only (edges
+    // whose normals differ by less than kSmoothEdgeDeg; a plate's face is one part even where
+    // its motion leaves it on itself, e.g. a boss turning about its own centre, while a
+    // crease or a step is where two parts meet), then across them for what is left. A smooth
+    // edge: both normals within kSmoothEdgeDeg, and the edge within kSmoothEdgeDeg of the
+    // tangent plane (not a step between parallel faces, e.g. a rivet on a plate).
+    const auto& points = scans[i].points;
+    const auto& normals = scans[i].normals;
+    const double smooth_cos = std::cos(kSmoothEdgeDeg * M_PI / 180.0);
+    const double smooth_sin = std::sin(kSmoothEdgeDeg * M_PI / 180.0);
+    auto smooth_edge = [&](int a, int b) {
+      const Eigen::Vector3d d = points[b] - points[a];
+      return normals[a].dot(normals[b]) >= smooth_cos &&
+             std::abs(d.dot(normals[a])) <= smooth_sin * d.norm();
+    };
+    for (bool smooth_only : {true, false}) {
+      std::deque<int> queue;
+      for (std::size_t k = 0; k < n; ++k)
+        if (labels[k] != kUndecided) queue.push_back(static_cast<int>(k));
+      while (!queue.empty()) {
+        const int k = queue.front();
+        queue.pop_front();
+        for (int nb : g[k]) {
+          if (nb < 0 || labels[nb] != kUndecided) continue;
+          if (smooth_only && !smooth_edge(k, nb)) continue;
+          labels[nb] = labels[k];
+          queue.push_back(nb);
+        }
       }
     }
     // Connected components of equal labels (union-find over the graph edges).
@@ -203,6 +226,10 @@ ScanLabels MotionSegmenter::label_from_part_poses(
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const {
   const int n = num_scans();
+  // Where both motions leave a point on the surface (a disc turning about its own centre) the
+  // two scores differ by noise alone: a decision needs a margin that grows with the number of
+  // other scans (1 vote for up to 4 scans, 2 for 5 to 8, ...), the rest is left to growth.
+  const int margin = 1 + (n - 1) / 4;
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
     const Votes vb = impl_->vote(i, T_ref_from_scan_base);
@@ -211,8 +238,8 @@ ScanLabels MotionSegmenter::label_from_part_poses(
     for (std::size_t k = 0; k < decided.size(); ++k) {
       const int score_base = vb.support[k] - vb.contra[k];
       const int score_moving = vm.support[k] - vm.contra[k];
-      if (score_base > score_moving) decided[k] = kBase;
-      else if (score_moving > score_base) decided[k] = kMoving;
+      if (score_base >= score_moving + margin) decided[k] = kBase;
+      else if (score_moving >= score_base + margin) decided[k] = kMoving;
     }
     labels[i] = impl_->regularise(i, std::move(decided));
   });

@@ -15,7 +15,8 @@
 //               along planes) and the ICP once more from there.
 //   4. segment  differencing with free-space visibility over all scan pairs (segmentation/).
 //   5. track    the moving part across scans (robust ICP on its points against the model
-//               merged so far, started from the neighbouring scan's joint motion); then
+//               merged so far, started from the neighbouring scan's joint motion, and for
+//               the first step from turns about the parts' line of contact); then
 //               labels and part poses alternate; finally each scan's part points are
 //               registered to the other scans' merged part model (leave-one-out).
 //   6. estimate the joint from the relative poses (estimation/).

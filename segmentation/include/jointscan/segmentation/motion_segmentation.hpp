@@ -10,10 +10,12 @@
 //   contra_h  += 1  when q lies in scan j's free space: j's ray through q saw something
 //                   behind q (ViewDepthMap), i.e. j would have seen p there and did not.
 // A point that j could not have seen (occluded, outside j's view) adds nothing.
-// Spatial regularisation within each scan: points without a decision take the majority label
-// of their neighbours (region growing over a k-nearest-neighbour graph whose edges are at most
-// 3 point spacings), then every connected component smaller than `min_component_fraction` of
-// the scan is unassigned (stray returns, slivers at the joint).
+// Spatial regularisation within each scan: decisions that no graph neighbour shares are
+// dropped, points without a decision take the label of the nearest decided point (region
+// growing over a k-nearest-neighbour graph whose edges are at most 3 point spacings, first
+// along smooth surface only, then across creases and steps), then every connected component
+// smaller than `min_component_fraction` of the scan is unassigned (stray returns, slivers at
+// the joint).
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
@@ -55,7 +57,8 @@ class MotionSegmenter {
   // base / moving part onto the reference): each hypothesis is tested against every point of
   // the other scans (not only those of that part so far, so that an early mislabelling, e.g.
   // of a plate turning within its own plane, does not confirm itself); the label is the
-  // hypothesis with the larger support - contra, undecided on a tie, then regularised.
+  // hypothesis with the larger support - contra by a margin (1 vote for up to 4 scans, one
+  // more per 4 scans more), undecided otherwise, then regularised.
   ScanLabels label_from_part_poses(const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
                                    const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const;
 
