@@ -207,7 +207,10 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   double radius2 = 0;
   for (const int i : subset) radius2 += (source.points[i] - centroid).squaredNorm();
   const double radius = std::sqrt(radius2 / subset.size());
-  const double translation_tolerance = 0.01 * target.point_spacing();
+  // Point-to-plane steps shrink fast near the optimum, point-to-point ones slowly (linear
+  // convergence along the surface): the same pose accuracy needs a smaller step there.
+  const double tolerance_spacings = options.metric == ResidualMetric::point_to_plane ? 0.02 : 0.01;
+  const double translation_tolerance = tolerance_spacings * target.point_spacing();
   const double rotation_tolerance = translation_tolerance / std::max(radius, rho);
 
   RegistrationResult result;

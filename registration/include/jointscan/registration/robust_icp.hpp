@@ -27,7 +27,9 @@
 //                  (LocalGeometry::noise_sigma), unless RegistrationOptions::noise_sigma > 0.
 // Termination: converged when the pose change is below tolerance at sigma == sigma_floor;
 // otherwise stops after max_iterations (converged = false). Tolerances: translation
-// 0.01 * point spacing, rotation that divided by the source's RMS radius; a coarse stage
+// 0.02 * point spacing for point-to-plane (its steps shrink fast near the optimum; 0.01 cost a
+// `process` run a third of its time in the tail) and 0.01 for point-to-point (linear
+// convergence along the surface), rotation that divided by the source's RMS radius; a coarse stage
 // (sigma > sigma_floor) ends at 5 times these (its pose need not be exact: the finer stages
 // move it anyway), which saves a third of the iterations at the same final accuracy.
 //
