@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -170,9 +171,12 @@ TEST(PreparedTarget, SurfacesOnDemandEqualTheWholeCloudGeometry) {
     EXPECT_EQ(surfaces[i].boundary, g.boundary[some[i]] != 0);
   }
   EXPECT_TRUE(surfaces.back().boundary);  // index -1: no surface
-  for (std::size_t j = 0; j < target.size(); ++j) {  // the rest fitted by normals()
-    EXPECT_LT((prepared.normals()[j] - g.normals[j]).norm(), 1e-9);
-    EXPECT_EQ(prepared.boundary()[j], g.boundary[j]);
+  std::vector<int> all(target.size());  // a third cached above, the rest fitted now
+  std::iota(all.begin(), all.end(), 0);
+  prepared.surfaces_at(all, &surfaces, 2);
+  for (std::size_t j = 0; j < target.size(); ++j) {
+    EXPECT_LT((surfaces[j].normal - g.normals[j]).norm(), 1e-9);
+    EXPECT_EQ(surfaces[j].boundary, g.boundary[j] != 0);
   }
 }
 

@@ -238,9 +238,8 @@ class AsciiInput {
     if (integer) {
       // Plain decimal digits (list lengths, vertex indices: most of a range grid or face
       // list) parsed in place, about twice as fast as from_chars.
-      const char* d = p_;
       std::uint64_t u = 0;
-      while (d < end_ && d - p_ < 18 && static_cast<unsigned>(*d - '0') < 10) u = 10 * u + (*d++ - '0');
+      const char* d = scan_digits(p_, &u);
       if (d > p_ && (d == end_ || is_space(*d))) {
         *v = static_cast<double>(u);
         p_ = d;
@@ -273,9 +272,8 @@ class AsciiInput {
   // end; otherwise false with nothing consumed but whitespace.
   bool next_digits(std::uint64_t* v) {
     while (p_ < end_ && is_space(*p_)) ++p_;
-    const char* d = p_;
     std::uint64_t u = 0;
-    while (d < end_ && d - p_ < 18 && static_cast<unsigned>(*d - '0') < 10) u = 10 * u + (*d++ - '0');
+    const char* d = scan_digits(p_, &u);
     if (d == p_ || (d < end_ && !is_space(*d))) return false;
     *v = u;
     p_ = d;
@@ -286,6 +284,15 @@ class AsciiInput {
 
  private:
   static bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
+  // The plain decimal digits from `from` on (at most 18, so that they fit): their value, and
+  // where they end (`from` when there are none).
+  const char* scan_digits(const char* from, std::uint64_t* value) const {
+    const char* d = from;
+    std::uint64_t u = 0;
+    while (d < end_ && d - from < 18 && static_cast<unsigned>(*d - '0') < 10) u = 10 * u + (*d++ - '0');
+    *value = u;
+    return d;
+  }
   const char* p_;
   const char* end_;
 };

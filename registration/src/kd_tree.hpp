@@ -5,6 +5,7 @@
 #include <flann/flann.hpp>
 
 #include <Eigen/Core>
+#include <array>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -42,10 +43,9 @@ class KdTree {
   // queries.
   void knn(const Eigen::Vector3d& query, flann::KNNSimpleResultSet<float>* result,
            std::size_t* found, int* index, float* squared_distance) const {
-    const float q[3] = {static_cast<float>(query.x()), static_cast<float>(query.y()),
-                        static_cast<float>(query.z())};
+    const std::array<float, 3> q = to_float3(query);
     result->clear();
-    index_->findNeighbors(*result, q, exact_);
+    index_->findNeighbors(*result, q.data(), exact_);
     const std::size_t k = result->size();
     result->copy(found, squared_distance, k, true);
     for (std::size_t j = 0; j < k; ++j) index[j] = static_cast<int>(found[j]);
@@ -64,10 +64,9 @@ class KdTree {
     parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
       flann::KNNRadiusResultSet<float> result(r2, 1);
       for (int i = begin; i < end; ++i) {
-        const float q[3] = {static_cast<float>(queries[i].x()), static_cast<float>(queries[i].y()),
-                            static_cast<float>(queries[i].z())};
+        const std::array<float, 3> q = to_float3(queries[i]);
         result.clear();
-        index_->findNeighbors(result, q, exact_);
+        index_->findNeighbors(result, q.data(), exact_);
         std::size_t found = 0;
         float d2 = std::numeric_limits<float>::infinity();
         if (result.size() > 0) result.copy(&found, &d2, 1, false);
@@ -87,10 +86,9 @@ class KdTree {
       std::vector<std::size_t> found;
       std::vector<float> d2;
       for (int i = begin; i < end; ++i) {
-        const float q[3] = {static_cast<float>(queries[i].x()), static_cast<float>(queries[i].y()),
-                            static_cast<float>(queries[i].z())};
+        const std::array<float, 3> q = to_float3(queries[i]);
         result.clear();
-        index_->findNeighbors(result, q, exact_);
+        index_->findNeighbors(result, q.data(), exact_);
         found.resize(result.size());
         d2.resize(result.size());
         if (!found.empty()) result.copy(found.data(), d2.data(), found.size(), false);
@@ -100,6 +98,9 @@ class KdTree {
   }
 
  private:
+  static std::array<float, 3> to_float3(const Eigen::Vector3d& p) {
+    return {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+  }
   static std::vector<float> to_floats(const std::vector<Eigen::Vector3d>& points) {
     std::vector<float> q(3 * points.size());
     for (std::size_t i = 0; i < points.size(); ++i)

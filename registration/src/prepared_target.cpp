@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
-#include <mutex>
-#include <thread>
 
 #include "jointscan/errors.hpp"
 #include "geometry_on_tree.hpp"
@@ -22,7 +20,6 @@ struct PreparedTarget::Impl {
         tree(points),
         k(std::clamp<int>(o.normal_neighbours, 3, static_cast<int>(points.size()))),
         viewpoint(o.viewpoint),
-        threads(std::max(1, o.threads)),
         file_normals(o.use_file_normals && target.has_normals()),
         normals(file_normals ? target.normals
                              : std::vector<Eigen::Vector3d>(points.size(), Eigen::Vector3d::Zero())),
@@ -46,25 +43,14 @@ struct PreparedTarget::Impl {
     return s;
   }
 
-  void fit_all() {
-    parallel_blocks(static_cast<int>(points.size()), threads, [&](int begin, int end, int) {
-      PlaneFitter fitter(points, tree, k, viewpoint);
-      for (int j = begin; j < end; ++j) surface_at(j, &fitter);
-    });
-    for (std::size_t j = 0; j < points.size(); ++j)  // stores still under way elsewhere
-      while (state[j].load(std::memory_order_acquire) != kStored) std::this_thread::yield();
-  }
-
   std::vector<Eigen::Vector3d> points;
   KdTree tree;
   int k;
   Eigen::Vector3d viewpoint;
-  int threads;
   bool file_normals;
   std::vector<Eigen::Vector3d> normals;
   std::vector<char> boundary;
   std::unique_ptr<std::atomic<std::uint8_t>[]> state;
-  std::once_flag all_fitted;
   double spacing = 0;
   double noise = 0;
 };
@@ -74,7 +60,8 @@ PreparedTarget::PreparedTarget(const PointCloud& target, const TargetOptions& op
     throw InputError("the target has " + std::to_string(target.size()) +
                      " points; registration needs at least 10");
   impl_ = std::make_unique<Impl>(target, options);
-  impl_->noise = estimate_noise_sigma(impl_->points, impl_->tree, impl_->k, 2000, impl_->threads);
+  impl_->noise =
+      estimate_noise_sigma(impl_->points, impl_->tree, impl_->k, 2000, std::max(1, options.threads));
   impl_->spacing = estimate_point_spacing(impl_->points, impl_->tree, 2000);
 }
 
@@ -83,14 +70,6 @@ PreparedTarget::PreparedTarget(PreparedTarget&&) noexcept = default;
 PreparedTarget& PreparedTarget::operator=(PreparedTarget&&) noexcept = default;
 
 const std::vector<Eigen::Vector3d>& PreparedTarget::points() const { return impl_->points; }
-const std::vector<Eigen::Vector3d>& PreparedTarget::normals() const {
-  std::call_once(impl_->all_fitted, [this] { impl_->fit_all(); });
-  return impl_->normals;
-}
-const std::vector<char>& PreparedTarget::boundary() const {
-  std::call_once(impl_->all_fitted, [this] { impl_->fit_all(); });
-  return impl_->boundary;
-}
 double PreparedTarget::point_spacing() const { return impl_->spacing; }
 double PreparedTarget::noise_sigma() const { return impl_->noise; }
 

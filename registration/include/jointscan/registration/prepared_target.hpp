@@ -28,15 +28,13 @@ class PreparedTarget {
   PreparedTarget& operator=(PreparedTarget&&) noexcept;
 
   const std::vector<Eigen::Vector3d>& points() const;
-  // Every point's normal (the file's own with TargetOptions::use_file_normals, else
-  // LocalGeometry::normals) and LocalGeometry::boundary flag; the first call fits them all.
-  const std::vector<Eigen::Vector3d>& normals() const;
-  const std::vector<char>& boundary() const;
   double point_spacing() const;  // estimate_point_spacing of the points
   double noise_sigma() const;    // estimate_noise_sigma of the points
 
-  // normals()[j] and boundary()[j] for each j of `indices`, fitting only the points not
-  // fitted yet (with `threads` threads); an index -1 gives a zero normal on the boundary.
+  // The surface at target point j for each j of `indices`: its normal (the file's own with
+  // TargetOptions::use_file_normals, else LocalGeometry::normals) and LocalGeometry::boundary
+  // flag, fitting only the points not fitted yet (with `threads` threads); an index -1 gives a
+  // zero normal on the boundary.
   struct Surface {
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     bool boundary = true;
