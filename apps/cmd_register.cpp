@@ -102,6 +102,10 @@ int run_register(int argc, char** argv) {
   bool json = false;
   registration::RegistrationOptions options;
   options.max_iteration_points = kIterationPoints;
+  // Only the pose, rmse and inlier_fraction are printed: the residuals of the iteration
+  // points suffice (standard error of the fraction about 1%), and the full-resolution ones
+  // would cost about 40% of the command's work (bunny pairs).
+  options.residuals_of_all_points = false;
   cli::ArgParser args("register [options] SOURCE.ply TARGET.ply",
                       "Rigid alignment of two scans by robust (M-estimator) ICP, optionally "
                       "after a global feature-based alignment. The transform maps SOURCE "
@@ -127,7 +131,8 @@ int run_register(int argc, char** argv) {
             "converged", &json);
   args.epilog(
       "rmse is the RMS distance of inlier source points to the target surface, in the units "
-      "of the scans; inlier_fraction the share of source points within 3 sigma of it, sigma "
+      "of the scans; inlier_fraction the share of source points within 3 sigma of it (both "
+      "measured on the up to 2000 SOURCE points the ICP iterates on), sigma "
       "being the sensor noise estimated from both scans.");
   if (!args.parse(argc, argv)) return 0;
   if (coarse != "auto" && coarse != "on" && coarse != "off")

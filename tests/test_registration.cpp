@@ -120,6 +120,26 @@ TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
   EXPECT_NEAR(estimate_noise_sigma(points), geo.noise_sigma, 0.0001);
 }
 
+// On a curved surface the noise estimate must not take the curvature for noise: a unit sphere
+// with Gaussian noise of 2e-4 along its normal, sampled so that a 12-point neighbourhood
+// bends by more than the noise (the residual of a plane reads 2.0 times the noise, 3.6 times
+// at half the density); the estimate is the noise, at full and at half density.
+TEST(LocalGeometry, NoiseOnACurvedSurfaceIsNotCurvature) {
+  std::mt19937 rng(21);
+  std::normal_distribution<double> g(0, 1);
+  const double noise = 2e-4;
+  std::vector<Eigen::Vector3d> points, half;
+  for (int i = 0; i < 20000; ++i) {
+    Eigen::Vector3d n(g(rng), g(rng), g(rng));
+    n.normalize();
+    points.push_back((1.0 + noise * g(rng)) * n);
+    if (i % 2 == 0) half.push_back(points.back());
+  }
+  EXPECT_NEAR(estimate_noise_sigma(points), noise, 0.1 * noise);
+  EXPECT_NEAR(estimate_noise_sigma(half), noise, 0.1 * noise);
+  EXPECT_NEAR(estimate_local_geometry(points).noise_sigma, noise, 0.1 * noise);
+}
+
 // The bounded search finds exactly the unbounded nearest neighbour when it lies within the
 // radius and nothing otherwise, for queries on and far off the surface.
 TEST(PreparedTarget, NearestWithinIsTheNearestInsideTheRadius) {
@@ -217,9 +237,10 @@ TEST(RobustIcp, EveryKernelAndPointToPointConverge) {
       o.metric = metric;
       o.max_iterations = 200;
       const RegistrationResult r = register_robust(source, target, Eigen::Isometry3d::Identity(), o);
-      // Point-to-point is biased by the different samplings of source and target.
+      // Point-to-point is biased by the different samplings of source and target (0.43-0.56
+      // degrees here with the weights at the true noise, 0.002).
       const bool plane = metric == ResidualMetric::point_to_plane;
-      EXPECT_LT(rotation_error_deg(r.T_target_from_source, T_true), plane ? 0.05 : 0.5)
+      EXPECT_LT(rotation_error_deg(r.T_target_from_source, T_true), plane ? 0.05 : 0.75)
           << int(kernel) << " " << int(metric);
       EXPECT_LT((r.T_target_from_source.translation() - T_true.translation()).norm(),
                 plane ? 0.002 : 0.02);
@@ -265,6 +286,34 @@ TEST(RobustIcp, ThirtyPercentRandomOutliersDoNotCostAccuracy) {
   EXPECT_LT(clean_error, 0.05);
   EXPECT_LT(noisy_error, 0.05);
   EXPECT_LT((noisy.T_target_from_source.translation() - T_true.translation()).norm(), 0.002);
+}
+
+// With residuals_of_all_points = false the pose is the same, and the iteration points keep
+// exactly the residuals they have in the full evaluation while the others are off the target.
+TEST(RobustIcp, ResidualsOfTheIterationSubsetOnly) {
+  const PointCloud target = height_field(6000, 1.0, 0.002, 13);
+  const Eigen::Isometry3d T_true = pose({0.5, 1, -1}, 4.0, Eigen::Vector3d(0.02, 0.01, -0.03));
+  const PointCloud source = transformed(height_field(5000, 1.0, 0.002, 14), T_true.inverse());
+  RegistrationOptions o;
+  o.max_iteration_points = 1000;
+  const RegistrationResult all = register_robust(source, target, Eigen::Isometry3d::Identity(), o);
+  o.residuals_of_all_points = false;
+  const RegistrationResult some = register_robust(source, target, Eigen::Isometry3d::Identity(), o);
+  EXPECT_TRUE(some.T_target_from_source.isApprox(all.T_target_from_source, 1e-12));
+  std::size_t evaluated = 0;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    if (some.target_index[i] < 0) {
+      EXPECT_TRUE(std::isinf(some.residuals[i]));
+      EXPECT_EQ(some.weights[i], 0.0);
+      continue;
+    }
+    ++evaluated;
+    EXPECT_EQ(some.residuals[i], all.residuals[i]);
+    EXPECT_EQ(some.weights[i], all.weights[i]);
+  }
+  EXPECT_GT(evaluated, 900u);
+  EXPECT_LE(evaluated, 1000u);
+  EXPECT_NEAR(some.inlier_fraction, all.inlier_fraction, 0.05);
 }
 
 TEST(RobustIcp, TooFewPointsIsAnInputError) {

@@ -262,28 +262,32 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
   if (result.iterations == 0) sigma = std::max(sigma, sigma_floor);
 
-  // Residuals and weights of every source point at the final pose and scale, out to
-  // kFinalReach inlier thresholds.
-  std::vector<int> all(source.size());
-  std::iota(all.begin(), all.end(), 0);
-  transform(source.points, all, T, threads, &moved);
+  // Residuals and weights of every source point (or of the iteration subset) at the final
+  // pose and scale, out to kFinalReach inlier thresholds.
+  std::vector<int> evaluated(source.size());
+  std::iota(evaluated.begin(), evaluated.end(), 0);
+  if (!options.residuals_of_all_points) evaluated = subset;
+  transform(source.points, evaluated, T, threads, &moved);
   result.T_target_from_source = T;
   result.sigma = sigma;
   result.inlier_threshold = 3.0 * sigma;
   match(moved, target, rho, kFinalReach * result.inlier_threshold + rho, threads, &m);
-  result.residuals = m.disc;
-  result.target_index = m.target_index;
-  result.weights.resize(source.size());
+  result.residuals.assign(source.size(), std::numeric_limits<double>::infinity());
+  result.target_index.assign(source.size(), -1);
+  result.weights.assign(source.size(), 0.0);
   double sum2 = 0;
   std::size_t inliers = 0;
-  for (std::size_t i = 0; i < source.size(); ++i) {
-    result.weights[i] = m.target_index[i] >= 0 ? robust_weight(options.kernel, m.disc[i], sigma) : 0.0;
-    if (std::abs(m.disc[i]) < result.inlier_threshold) {
-      sum2 += m.disc[i] * m.disc[i];
+  for (std::size_t k = 0; k < evaluated.size(); ++k) {
+    const int i = evaluated[k];
+    result.residuals[i] = m.disc[k];
+    result.target_index[i] = m.target_index[k];
+    if (m.target_index[k] >= 0) result.weights[i] = robust_weight(options.kernel, m.disc[k], sigma);
+    if (std::abs(m.disc[k]) < result.inlier_threshold) {
+      sum2 += m.disc[k] * m.disc[k];
       ++inliers;
     }
   }
-  result.inlier_fraction = static_cast<double>(inliers) / source.size();
+  result.inlier_fraction = static_cast<double>(inliers) / evaluated.size();
   result.inlier_rmse = inliers > 0 ? std::sqrt(sum2 / inliers) : 0.0;
   return result;
 }

@@ -21,7 +21,9 @@ struct LocalGeometry {
   // centroid of its neighbours lies more than 0.3 neighbourhood radii away from it in the
   // tangent plane (a half-disc neighbourhood puts it 0.42 radii away, a full one near 0).
   std::vector<char> boundary;
-  // Median of plane_rms corrected for the k-3 degrees of freedom: the sensor noise sigma.
+  // The sensor noise sigma: the median RMS residual of quadric surfaces fitted to the k
+  // nearest points (at least 10) of a subsample of 4000 points, corrected for the 6 degrees
+  // of freedom of the fit (a plane's residual would keep the curvature; local_geometry.cpp).
   double noise_sigma = 0;
 };
 
@@ -32,7 +34,7 @@ LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points
                                       const Eigen::Vector3d& viewpoint = Eigen::Vector3d::Zero(),
                                       int threads = 2);
 
-// LocalGeometry::noise_sigma alone, from planes at a deterministic subsample of at most
+// LocalGeometry::noise_sigma alone, from quadrics at a deterministic subsample of at most
 // `max_samples` points (each over its k nearest among all points).
 double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, int k = 12,
                             int max_samples = 4000, int threads = 2);

@@ -59,15 +59,22 @@ struct RegistrationOptions {
   // LocalGeometry::noise_sigma), which spares estimating it on every call; 0: estimated.
   double source_noise_sigma = 0;
   // The iterations use a deterministic random subset of at most this many source points
-  // (0: all); the final residuals and weights are computed for every source point.
+  // (0: all); the final residuals and weights are computed for every source point (unless
+  // residuals_of_all_points is false).
   int max_iteration_points = 4000;
+  // false: the final residuals and weights only of the iteration subset (the others as off
+  // the target; inlier_rmse and inlier_fraction over the subset), for a caller that needs
+  // only the pose and those two figures: the full-resolution residuals fit target normals at
+  // every point they reach (about 40% of `jointscan register`'s work on the bunny pairs).
+  bool residuals_of_all_points = true;
   int threads = 2;
 };
 
 struct RegistrationResult {
   Eigen::Isometry3d T_target_from_source = Eigen::Isometry3d::Identity();
-  // Per source point, out to 10 inlier thresholds from the target surface (farther points are
-  // off the target: residual +inf, weight 0, target_index -1):
+  // Per source point, out to 10 inlier thresholds from the target surface (farther points,
+  // and with residuals_of_all_points = false those outside the iteration subset, are off the
+  // target: residual +inf, weight 0, target_index -1):
   std::vector<double> residuals;  // signed disc distance d (see above)
   std::vector<double> weights;    // robust weight at the final sigma
   std::vector<int> target_index;  // its nearest target point
