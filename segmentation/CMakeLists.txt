@@ -1,6 +1,7 @@
 # Scans + base alignment -> base / moving / unassigned label per point (differencing with
-# free-space visibility, evidence over all scan pairs, spatial regularisation).
+# free-space visibility, evidence over all scan pairs, spatial regularisation by a minimum graph cut).
 add_library(jointscan_segmentation
+  src/graph_cut.cpp
   src/motion_segmentation.cpp
   src/view_depth_map.cpp
 )

@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <random>
 
 #include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/segmentation/graph_cut.hpp"
 #include "jointscan/segmentation/motion_segmentation.hpp"
 #include "jointscan/segmentation/view_depth_map.hpp"
 #include "jointscan/simulation/articulated_object.hpp"
@@ -60,6 +63,38 @@ TEST(ViewDepthMap, NoViewpointWhenPointsSurroundTheOrigin) {
   const segmentation::ViewDepthMap view(pts, 0.03);
   EXPECT_FALSE(view.valid());
   EXPECT_EQ(view.classify({0.5, 0, 0}, 0.01), Visibility::unknown);
+}
+
+// The minimum cut against exhaustive search over every labelling of small random graphs.
+TEST(BinaryGraphCut, FindsTheMinimumEnergyOfSmallRandomGraphs) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> cost(0, 12), pick(0, 9);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int n = 10;
+    std::vector<std::array<std::int64_t, 2>> unary(n);
+    std::vector<std::array<int, 3>> edges;  // a, b, w
+    segmentation::BinaryGraphCut cut(n);
+    for (int k = 0; k < n; ++k) {
+      unary[k] = {cost(rng), cost(rng)};
+      cut.add_unary(k, unary[k][0], unary[k][1]);
+    }
+    for (int e = 0; e < 20; ++e) {
+      edges.push_back({pick(rng), pick(rng), cost(rng)});
+      cut.add_edge(edges.back()[0], edges.back()[1], edges.back()[2]);
+    }
+    auto energy = [&](auto label_of) {
+      std::int64_t E = 0;
+      for (int k = 0; k < n; ++k) E += unary[k][label_of(k)];
+      for (const auto& e : edges) E += label_of(e[0]) != label_of(e[1]) ? e[2] : 0;
+      return E;
+    };
+    std::int64_t best = std::numeric_limits<std::int64_t>::max();
+    for (int bits = 0; bits < (1 << n); ++bits)
+      best = std::min(best, energy([&](int k) { return (bits >> k) & 1; }));
+    const std::vector<std::uint8_t> label = cut.solve();
+    ASSERT_EQ(label.size(), static_cast<std::size_t>(n));
+    EXPECT_EQ(energy([&](int k) { return static_cast<int>(label[k]); }), best) << "trial " << trial;
+  }
 }
 
 // A small simulated session of a builtin object (object repositioned), true poses.
@@ -131,12 +166,14 @@ TEST(MotionSegmenter, LabelsSimulatedScansFromTheBaseAlignmentAndFromPartPoses) 
             << refined_accuracy << "\n";
 }
 
-// The pliers' pivot bosses turn about their own centres: there both motions leave a point on
-// the surface and only the plate it belongs to (growth along smooth surface first, lone
-// decisions dropped) tells the parts apart. From the true poses: 94.5% without those rules,
-// 96.5% with them. Issue 6 asks 97%; what is left is ambiguous from the geometry alone (the
-// rivet's top, symmetric about the axis and touching only the moving boss; the seam on the
-// bosses' common cylinder wall).
+// The pliers' plates turn in their own planes about the rivet: there support is found under
+// both hypotheses and occlusion by the other half takes it from the true one (support counts
+// only where the other hypothesis would leave the tangent plane), and the pivot bosses turn
+// about their own centres, with no evidence at all (the minimum cut gives them the label of
+// the surface they are most connected to). Within 30 mm of the axis (boss radius 10 mm) the
+// support - contra scores and region growing that were here before labelled 89.7% right
+// (96.5% overall), this 92.7% (97.5%). What is left is ambiguous from the geometry alone: the rivet's top, symmetric
+// about the axis and touching only the moving boss, and the bosses' common cylinder wall.
 TEST(MotionSegmenter, PliersPivotTakesTheLabelOfItsPlate) {
   std::vector<double> deg;
   for (int i = 0; i < 8; ++i) deg.push_back(30.0 * i / 7.0);
@@ -144,8 +181,26 @@ TEST(MotionSegmenter, PliersPivotTakesTheLabelOfItsPlate) {
   const segmentation::MotionSegmenter segmenter(s.geometry, s.scale, 2);
   const auto labels = segmenter.label_from_part_poses(s.T_ref_from_base, s.T_ref_from_moving);
   const double accuracy = label_accuracy(s.session, labels);
-  std::cout << "pliers label accuracy from the true part poses: " << accuracy << "\n";
-  EXPECT_GE(accuracy, 0.955);
+  // Near the pivot: points within 30 mm of the joint axis, in their true part's model frame.
+  const sim::ArticulatedObject object = sim::builtin_object("pliers");
+  std::size_t right = 0, total = 0;
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const auto& scan = s.session.scans[i];
+    for (std::size_t k = 0; k < scan.cloud.labels.size(); ++k) {
+      const int truth = scan.cloud.labels[k];
+      if (truth != 0 && truth != 1) continue;
+      const Eigen::Vector3d p = iso(truth == 0 ? scan.pose_base : scan.pose_moving).inverse() * scan.cloud.points[k];
+      const Eigen::Vector3d d = p - object.joint.point;
+      if ((d - d.dot(object.joint.axis) * object.joint.axis).norm() > 30.0) continue;
+      ++total;
+      right += labels[i][k] == truth;
+    }
+  }
+  const double pivot_accuracy = static_cast<double>(right) / total;
+  std::cout << "pliers label accuracy from the true part poses: " << accuracy << ", within 30 mm of the axis "
+            << pivot_accuracy << " (" << total << " points)\n";
+  EXPECT_GE(accuracy, 0.97);
+  EXPECT_GE(pivot_accuracy, 0.915);
 }
 
 TEST(MotionSegmenter, NoJointMotionGivesNoMovingPart) {

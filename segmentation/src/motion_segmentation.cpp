@@ -4,13 +4,14 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
-#include <deque>
 #include <numeric>
 
 #include "jointscan/io/point_cloud.hpp"
 #include "jointscan/registration/prepared_target.hpp"
+#include "jointscan/segmentation/graph_cut.hpp"
 #include "jointscan/segmentation/parallel_for.hpp"
 #include "jointscan/segmentation/view_depth_map.hpp"
 
@@ -20,6 +21,12 @@ namespace {
 
 constexpr int kGraphNeighbours = 8;
 constexpr double kSmoothEdgeDeg = 30.0;  // normals of one smooth surface's neighbours
+// Costs of the labelling energy (regularise) in 1/kCostScale votes: a label against the
+// evidence costs its excess votes, giving two neighbours along smooth surface different labels
+// one vote, across a crease or step a quarter vote.
+constexpr std::int64_t kCostScale = 4;
+constexpr std::int64_t kSmoothEdgeCost = 4;
+constexpr std::int64_t kCreaseEdgeCost = 1;
 constexpr std::int32_t kUndecided = -1;
 constexpr std::size_t kMinTreePoints = 10;  // PreparedTarget's minimum
 
@@ -49,6 +56,13 @@ struct PointTree {
   }
 };
 
+// What one scan says of a point placed in it by a hypothesis.
+enum class Outcome : std::uint8_t {
+  none,     // nothing: occluded, outside the view, or near a surface but not on it
+  support,  // on the scan's surface
+  contra,   // in the scan's free space
+};
+
 struct Votes {
   std::vector<std::uint16_t> support, contra;
   explicit Votes(std::size_t n) : support(n, 0), contra(n, 0) {}
@@ -64,65 +78,99 @@ struct MotionSegmenter::Impl {
   std::vector<std::unique_ptr<PointTree>> trees;  // one per scan, all its points
   std::vector<std::vector<std::array<int, kGraphNeighbours>>> graph;  // -1 = no edge
 
+  // What scan j says of each point of scan i placed by T_j_from_i: support when the nearest
+  // point x of scan j lies within `surface_tolerance` along x's normal (and within that plus
+  // 2 point spacings in all), contra when scan j's ray through the position saw something
+  // behind it (ViewDepthMap), none otherwise.
+  std::vector<Outcome> outcomes(int i, int j, const Eigen::Isometry3d& T_j_from_i) const {
+    const ScanGeometry& si = scans[i];
+    const ScanGeometry& sj = scans[j];
+    const double tol = scale.surface_tolerance;
+    const double max_distance = tol + 2.0 * scale.point_spacing;
+    std::vector<Eigen::Vector3d> queries(si.points.size());
+    for (std::size_t k = 0; k < si.points.size(); ++k) queries[k] = T_j_from_i * si.points[k];
+    const std::vector<int> nearest = trees[j]->nearest_within(queries, max_distance);
+    std::vector<Outcome> out(si.points.size(), Outcome::none);
+    for (std::size_t k = 0; k < si.points.size(); ++k) {
+      const Eigen::Vector3d& q = queries[k];
+      const int x = nearest[k];
+      if (x >= 0) {
+        const Eigen::Vector3d d = q - sj.points[x];
+        if (std::abs(d.dot(sj.normals[x])) <= tol && d.norm() <= max_distance) {
+          out[k] = Outcome::support;
+          continue;
+        }
+      }
+      if (views[j].classify(q, tol) == Visibility::free_space) out[k] = Outcome::contra;
+    }
+    return out;
+  }
+
   // Votes of scan i's points under one hypothesis: T_ref_from[k] maps scan k's part onto the
   // reference (each hypothesis is tested against all points of the other scans).
   Votes vote(int i, const std::vector<Eigen::Isometry3d>& T_ref_from) const {
-    const ScanGeometry& si = scans[i];
-    Votes votes(si.points.size());
-    const double tol = scale.surface_tolerance;
-    const double max_distance = tol + 2.0 * scale.point_spacing;
+    Votes votes(scans[i].points.size());
     for (int j = 0; j < static_cast<int>(scans.size()); ++j) {
       if (j == i) continue;
-      const Eigen::Isometry3d T_j_from_i = T_ref_from[j].inverse() * T_ref_from[i];
-      const ScanGeometry& sj = scans[j];
-      std::vector<Eigen::Vector3d> queries(si.points.size());
-      for (std::size_t k = 0; k < si.points.size(); ++k) queries[k] = T_j_from_i * si.points[k];
-      const std::vector<int> nearest = trees[j]->nearest_within(queries, max_distance);
-      for (std::size_t k = 0; k < si.points.size(); ++k) {
-        const Eigen::Vector3d& q = queries[k];
-        const int x = nearest[k];
-        if (x >= 0) {
-          const Eigen::Vector3d d = q - sj.points[x];
-          if (std::abs(d.dot(sj.normals[x])) <= tol && d.norm() <= max_distance) {
-            ++votes.support[k];
-            continue;
-          }
-        }
-        if (views[j].classify(q, tol) == Visibility::free_space) ++votes.contra[k];
+      const std::vector<Outcome> out = outcomes(i, j, T_ref_from[j].inverse() * T_ref_from[i]);
+      for (std::size_t k = 0; k < out.size(); ++k) {
+        if (out[k] == Outcome::support) ++votes.support[k];
+        else if (out[k] == Outcome::contra) ++votes.contra[k];
       }
     }
     return votes;
   }
 
-  // Region growing from the decided points, then unassigning small components.
-  std::vector<std::int32_t> regularise(int i, std::vector<std::int32_t> labels) const {
-    const auto& g = graph[i];
-    const std::size_t n = labels.size();
-    // Majority filter on decided points (one synchronous pass): decisions against a clear
-    // neighbourhood majority flip; a decision that no neighbour shares is dropped (inside an
-    // ambiguous region, e.g. a disc turning about its own centre, a lone decision is noise
-    // and would otherwise claim the region around it in the growth below).
-    std::vector<std::int32_t> filtered = labels;
-    for (std::size_t k = 0; k < n; ++k) {
-      if (labels[k] == kUndecided) continue;
-      int same = 0, other = 0;
-      for (int nb : g[k]) {
-        if (nb < 0 || labels[nb] == kUndecided) continue;
-        (labels[nb] == labels[k] ? same : other)++;
+  // Per point of scan i, the votes for the base over the moving hypothesis, summed over the
+  // other scans j. Free space refutes a hypothesis (one vote for the other). Support counts
+  // only where the other hypothesis puts the point off the supported tangent plane,
+  // |(q_other - q_h) . n_h| > surface_tolerance: where the joint motion keeps the point on its
+  // own plane (a plate turning in its plane, e.g. the pliers' faces about the rivet), a
+  // surface is found at both positions as a rule, and occlusion (the other part moved over
+  // the point) would take away the true hypothesis' support alone.
+  std::vector<int> evidence_base_over_moving(int i, const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                             const std::vector<Eigen::Isometry3d>& T_ref_from_moving) const {
+    const ScanGeometry& si = scans[i];
+    const double tol = scale.surface_tolerance;
+    std::vector<int> evidence(si.points.size(), 0);
+    for (int j = 0; j < static_cast<int>(scans.size()); ++j) {
+      if (j == i) continue;
+      const Eigen::Isometry3d T_base = T_ref_from_base[j].inverse() * T_ref_from_base[i];
+      const Eigen::Isometry3d T_moving = T_ref_from_moving[j].inverse() * T_ref_from_moving[i];
+      const std::vector<Outcome> base = outcomes(i, j, T_base);
+      const std::vector<Outcome> moving = outcomes(i, j, T_moving);
+      for (std::size_t k = 0; k < evidence.size(); ++k) {
+        evidence[k] += (moving[k] == Outcome::contra) - (base[k] == Outcome::contra);
+        if (base[k] != Outcome::support && moving[k] != Outcome::support) continue;
+        const Eigen::Vector3d apart = T_moving * si.points[k] - T_base * si.points[k];
+        if (base[k] == Outcome::support && std::abs(apart.dot(T_base.linear() * si.normals[k])) > tol)
+          ++evidence[k];
+        if (moving[k] == Outcome::support && std::abs(apart.dot(T_moving.linear() * si.normals[k])) > tol)
+          --evidence[k];
       }
-      if (other > 2 * same + 1) filtered[k] = labels[k] == kBase ? kMoving : kBase;
-      else if (same == 0) filtered[k] = kUndecided;
     }
-    labels.swap(filtered);
-    // Breadth-first growth: each undecided point takes the label of the decided point it is
-    // first reached from (nearest seed in graph hops), first along smooth surface only (edges
-    // whose normals differ by less than kSmoothEdgeDeg; a plate's face is one part even where
-    // its motion leaves it on itself, e.g. a boss turning about its own centre, while a
-    // crease or a step is where two parts meet), then across them for what is left. A smooth
-    // edge: both normals within kSmoothEdgeDeg, and the edge within kSmoothEdgeDeg of the
-    // tangent plane (not a step between parallel faces, e.g. a rivet on a plate).
+    return evidence;
+  }
+
+  // Labels of scan i from per-point evidence for the base over the moving part (votes, of
+  // which up to margin - 1 are noise): the minimiser of the Potts energy over the
+  // k-nearest-neighbour graph
+  //   E(l) = sum_k max(0, |e_k| - margin + 1) [l_k against the sign of e_k]
+  //        + sum_(graph edges a-b) w_ab [l_a != l_b],
+  // exact by a minimum cut (BinaryGraphCut); w_ab is one vote along smooth surface, a quarter
+  // vote across a crease or step (where two parts meet). So a boundary follows creases where it
+  // can, isolated or weak decisions against their surroundings are outvoted, and a region
+  // without evidence (a boss turning about its own centre) joins the region it is most
+  // connected to. Graph components without any decisive evidence stay unassigned, and so do
+  // components of equal labels smaller than `min_component_fraction` of the scan (stray
+  // returns, slivers at the joint).
+  std::vector<std::int32_t> regularise(int i, const std::vector<int>& evidence, int margin) const {
+    const auto& g = graph[i];
+    const std::size_t n = evidence.size();
     const auto& points = scans[i].points;
     const auto& normals = scans[i].normals;
+    // A smooth edge: both normals within kSmoothEdgeDeg, and the edge within kSmoothEdgeDeg of
+    // the tangent plane (not a step between parallel faces, e.g. a rivet on a plate).
     const double smooth_cos = std::cos(kSmoothEdgeDeg * M_PI / 180.0);
     const double smooth_sin = std::sin(kSmoothEdgeDeg * M_PI / 180.0);
     auto smooth_edge = [&](int a, int b) {
@@ -130,31 +178,95 @@ struct MotionSegmenter::Impl {
       return normals[a].dot(normals[b]) >= smooth_cos &&
              std::abs(d.dot(normals[a])) <= smooth_sin * d.norm();
     };
-    for (bool smooth_only : {true, false}) {
-      std::deque<int> queue;
-      for (std::size_t k = 0; k < n; ++k)
-        if (labels[k] != kUndecided) queue.push_back(static_cast<int>(k));
-      while (!queue.empty()) {
-        const int k = queue.front();
-        queue.pop_front();
-        for (int nb : g[k]) {
-          if (nb < 0 || labels[nb] != kUndecided) continue;
-          if (smooth_only && !smooth_edge(k, nb)) continue;
-          labels[nb] = labels[k];
-          queue.push_back(nb);
-        }
+    // Undirected edges, each once (k-nearest-neighbour relations are not symmetric).
+    std::vector<std::array<int, 2>> edges;
+    std::vector<std::int64_t> edge_cost, incident(n, 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      const int a = static_cast<int>(k);
+      for (int b : g[k]) {
+        if (b < 0) continue;
+        if (b < a && std::find(g[b].begin(), g[b].end(), a) != g[b].end()) continue;
+        const std::int64_t w = smooth_edge(a, b) ? kSmoothEdgeCost : kCreaseEdgeCost;
+        edges.push_back({a, b});
+        edge_cost.push_back(w);
+        incident[a] += w;
+        incident[b] += w;
       }
     }
-    // Connected components of equal labels (union-find over the graph edges).
+    // Per point, the cost of moving over base from its evidence and from the edges to fixed
+    // points, and the summed cost of its edges to free points.
+    std::vector<std::int64_t> moving_over_base(n), free_incident = incident;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::int64_t against = kCostScale * std::max(0, std::abs(evidence[k]) - margin + 1);
+      moving_over_base[k] = evidence[k] >= 0 ? against : -against;
+    }
+    std::vector<int> first(n + 1, 0), adjacent(2 * edges.size());  // adjacency, edge indices
+    for (const auto& e : edges) ++first[e[0] + 1], ++first[e[1] + 1];
+    std::partial_sum(first.begin(), first.end(), first.begin());
+    {
+      std::vector<int> fill(first.begin(), first.end() - 1);
+      for (std::size_t e = 0; e < edges.size(); ++e)
+        adjacent[fill[edges[e][0]]++] = adjacent[fill[edges[e][1]]++] = static_cast<int>(e);
+    }
+    // A point whose unary cost difference outweighs all its edges to free points has its label
+    // in a minimiser whatever the free points' labels (flipping it alone never costs more):
+    // fix it, which turns its edges into unary terms of its neighbours, and so on; then cut the
+    // rest only.
+    std::vector<std::int32_t> labels(n, kUndecided);
+    std::vector<int> queue;
+    auto decisive = [&](int k) {
+      return labels[k] == kUndecided && moving_over_base[k] != 0 &&
+             std::abs(moving_over_base[k]) >= free_incident[k];
+    };
+    for (std::size_t k = 0; k < n; ++k)
+      if (decisive(static_cast<int>(k))) queue.push_back(static_cast<int>(k));
+    while (!queue.empty()) {
+      const int k = queue.back();
+      queue.pop_back();
+      if (!decisive(k)) continue;
+      labels[k] = moving_over_base[k] > 0 ? kBase : kMoving;
+      for (int a = first[k]; a < first[k + 1]; ++a) {
+        const int e = adjacent[a];
+        const int f = edges[e][0] == k ? edges[e][1] : edges[e][0];
+        if (labels[f] != kUndecided) continue;
+        free_incident[f] -= edge_cost[e];
+        moving_over_base[f] += labels[k] == kBase ? edge_cost[e] : -edge_cost[e];
+        if (decisive(f)) queue.push_back(f);
+      }
+    }
+    std::vector<int> node(n, -1);
+    int free_nodes = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      if (labels[k] == kUndecided) node[k] = free_nodes++;
+    BinaryGraphCut cut(free_nodes);  // label 0 base, 1 moving
+    for (std::size_t k = 0; k < n; ++k) {
+      if (node[k] < 0) continue;
+      if (moving_over_base[k] > 0) cut.add_unary(node[k], 0, moving_over_base[k]);
+      else if (moving_over_base[k] < 0) cut.add_unary(node[k], -moving_over_base[k], 0);
+    }
+    for (std::size_t e = 0; e < edges.size(); ++e)
+      if (node[edges[e][0]] >= 0 && node[edges[e][1]] >= 0)
+        cut.add_edge(node[edges[e][0]], node[edges[e][1]], edge_cost[e]);
+    const std::vector<std::uint8_t> cut_label = cut.solve();
+    for (std::size_t k = 0; k < n; ++k)
+      if (node[k] >= 0) labels[k] = cut_label[node[k]] ? kMoving : kBase;
     std::vector<int> parent(n);
-    std::iota(parent.begin(), parent.end(), 0);
     auto find = [&](int a) {
       while (parent[a] != a) a = parent[a] = parent[parent[a]];
       return a;
     };
+    // Graph components (all edges) without a point of decisive evidence: undecided.
+    std::iota(parent.begin(), parent.end(), 0);
+    for (const auto& e : edges) parent[find(e[0])] = find(e[1]);
+    std::vector<char> evidenced(n, 0);
     for (std::size_t k = 0; k < n; ++k)
-      for (int nb : g[k])
-        if (nb >= 0 && labels[nb] == labels[k]) parent[find(static_cast<int>(k))] = find(nb);
+      if (std::abs(evidence[k]) >= margin) evidenced[find(static_cast<int>(k))] = 1;
+    for (std::size_t k = 0; k < n; ++k)
+      if (!evidenced[find(static_cast<int>(k))]) labels[k] = kUndecided;
+    // Connected components of equal labels.
+    std::iota(parent.begin(), parent.end(), 0);
+    for (const auto& e : edges)
+      if (labels[e[0]] == labels[e[1]]) parent[find(e[0])] = find(e[1]);
     std::vector<int> size(n, 0);
     for (std::size_t k = 0; k < n; ++k) ++size[find(static_cast<int>(k))];
     const double min_size = std::max(10.0, scale.min_component_fraction * static_cast<double>(n));
@@ -211,13 +323,11 @@ ScanLabels MotionSegmenter::label_from_base_alignment(
   const int n = num_scans();
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
+    // Support for the base alignment against its refutation; the moving part is unknown.
     const Votes v = impl_->vote(i, T_ref_from_scan);
-    std::vector<std::int32_t> decided(v.support.size(), kUndecided);
-    for (std::size_t k = 0; k < decided.size(); ++k) {
-      if (v.contra[k] > v.support[k]) decided[k] = kMoving;
-      else if (v.support[k] > v.contra[k]) decided[k] = kBase;
-    }
-    labels[i] = impl_->regularise(i, std::move(decided));
+    std::vector<int> evidence(v.support.size());
+    for (std::size_t k = 0; k < evidence.size(); ++k) evidence[k] = v.support[k] - v.contra[k];
+    labels[i] = impl_->regularise(i, evidence, 1);
   });
   return labels;
 }
@@ -227,21 +337,13 @@ ScanLabels MotionSegmenter::label_from_part_poses(
     const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const {
   const int n = num_scans();
   // Where both motions leave a point on the surface (a disc turning about its own centre) the
-  // two scores differ by noise alone: a decision needs a margin that grows with the number of
-  // other scans (1 vote for up to 4 scans, 2 for 5 to 8, ...), the rest is left to growth.
+  // evidence is noise alone: a decision needs a margin that grows with the number of other
+  // scans (1 vote for up to 4 scans, 2 for 5 to 8, ...), the rest is left to the neighbours.
   const int margin = 1 + (n - 1) / 4;
   ScanLabels labels(n);
   parallel_for(n, impl_->threads, [&](int i) {
-    const Votes vb = impl_->vote(i, T_ref_from_scan_base);
-    const Votes vm = impl_->vote(i, T_ref_from_scan_moving);
-    std::vector<std::int32_t> decided(vb.support.size(), kUndecided);
-    for (std::size_t k = 0; k < decided.size(); ++k) {
-      const int score_base = vb.support[k] - vb.contra[k];
-      const int score_moving = vm.support[k] - vm.contra[k];
-      if (score_base >= score_moving + margin) decided[k] = kBase;
-      else if (score_moving >= score_base + margin) decided[k] = kMoving;
-    }
-    labels[i] = impl_->regularise(i, std::move(decided));
+    labels[i] = impl_->regularise(i, impl_->evidence_base_over_moving(i, T_ref_from_scan_base, T_ref_from_scan_moving),
+                                  margin);
   });
   return labels;
 }

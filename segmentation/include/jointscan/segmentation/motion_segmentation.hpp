@@ -10,12 +10,12 @@
 //   contra_h  += 1  when q lies in scan j's free space: j's ray through q saw something
 //                   behind q (ViewDepthMap), i.e. j would have seen p there and did not.
 // A point that j could not have seen (occluded, outside j's view) adds nothing.
-// Spatial regularisation within each scan: decisions that no graph neighbour shares are
-// dropped, points without a decision take the label of the nearest decided point (region
-// growing over a k-nearest-neighbour graph whose edges are at most 3 point spacings, first
-// along smooth surface only, then across creases and steps), then every connected component
-// smaller than `min_component_fraction` of the scan is unassigned (stray returns, slivers at
-// the joint).
+// Spatial regularisation within each scan: the labelling that minimises the votes it goes
+// against plus a cost per neighbour pair it separates (a Potts model over a
+// k-nearest-neighbour graph whose edges are at most 3 point spacings, an edge along smooth
+// surface costing four times one across a crease or step), exact by a minimum graph cut; then
+// every connected component smaller than `min_component_fraction` of the scan is unassigned
+// (stray returns, slivers at the joint), as is a component without any evidence.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
@@ -49,16 +49,18 @@ class MotionSegmenter {
   const ScanGeometry& scan(int i) const;
 
   // First labelling, from the base alignment alone (T_ref_from_scan[i] aligns scan i's base
-  // onto the reference): a point is moving where contra_base > support_base, base
-  // where support_base > contra_base, undecided otherwise, then regularised.
+  // onto the reference): the evidence for the base is support_base - contra_base (moving
+  // where it is negative), regularised.
   ScanLabels label_from_base_alignment(const std::vector<Eigen::Isometry3d>& T_ref_from_scan) const;
 
   // Relabelling once both parts are tracked (T_ref_from_scan_{base,moving}[i] maps scan i's
   // base / moving part onto the reference): each hypothesis is tested against every point of
   // the other scans (not only those of that part so far, so that an early mislabelling, e.g.
-  // of a plate turning within its own plane, does not confirm itself); the label is the
-  // hypothesis with the larger support - contra by a margin (1 vote for up to 4 scans, one
-  // more per 4 scans more), undecided otherwise, then regularised.
+  // of a plate turning within its own plane, does not confirm itself). Per other scan, the
+  // contra of one hypothesis is a vote for the other, and its support is one only where the
+  // other hypothesis puts the point off the supported tangent plane (a plate turning in its
+  // own plane is found on the surface under both). Evidence within a margin (1 vote for up
+  // to 4 scans, one more per 4 scans more) is noise; the rest is regularised.
   ScanLabels label_from_part_poses(const std::vector<Eigen::Isometry3d>& T_ref_from_scan_base,
                                    const std::vector<Eigen::Isometry3d>& T_ref_from_scan_moving) const;
 
