@@ -25,10 +25,10 @@ using namespace jointscan;
 namespace {
 
 constexpr double kDoorTurnDeg = 10.0, kDrawerTurnDeg = 5.0;
-// Issue 3 asks for 2 degrees; one door misses it (M2U00389, 2.7 degrees: its orientations turn
-// about an axis 2.95 degrees from the plane of its positions, and the fit follows the
-// orientations; see the report printed below), so this is what the estimator is held to now.
-constexpr double kAxisToleranceDeg = 3.0;
+// Issue 3's figure. The marker's orientations carry a systematic error fixed to the marker
+// (M2U00389's turn about an axis 2.95 degrees from the plane of its positions): the fit weights
+// them by the direction-dependent rotation noise it estimates (se3_residual.hpp).
+constexpr double kAxisToleranceDeg = 2.0;
 
 double quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());

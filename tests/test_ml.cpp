@@ -2,7 +2,9 @@
 // bound (crlb.hpp), against simulator ground truth (joint_simulation.hpp).
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdio>
 
 #include "jointscan/estimation/crlb.hpp"
 #include "jointscan/estimation/joint_models.hpp"
@@ -74,6 +76,52 @@ TEST(MlRefinement, ReachesTheBoundAndBeatsThePaperWithLeverArm) {
   EXPECT_LT(ml2, paper2);
   EXPECT_LT(ml_c2, 0.6 * paper_c2);  // the lever arm: centers gain most
   EXPECT_NEAR(std::sqrt(sigma2 / bound2), 1.0, 0.15);
+}
+
+// Rotation noise fixed to A with principal sd 2, 2 and 0.1 degrees (a marker's tilts and its
+// turn about its normal) about a random basis of A, and 1 mm: the fit estimates that direction
+// dependence (se3_residual.hpp) and, weighting by it, finds the axis better than with the
+// isotropic noise model; isotropic noise keeps the isotropic model (the test of isotropy).
+TEST(MlRefinement, EstimatesADirectionDependentRotationNoiseAndGainsByIt) {
+  const int trials = 20;
+  const Eigen::Vector3d sd_deg(2.0, 2.0, 0.1);
+  double shaped2 = 0, isotropic2 = 0, least_sd = 0, largest_sd = 0, direction_error = 0;
+  int isotropic_kept = 0;
+  for (int k = 0; k < trials; ++k) {
+    std::mt19937_64 rng(300 + k);
+    JointSimulation s = door(80, 45);
+    s.gaussian = NoiseLevel{1e-12, 1.0};
+    SimulatedJoint sim = simulate_joint(s, rng);
+    const Eigen::Matrix3d basis = Eigen::Quaterniond::UnitRandom().toRotationMatrix();
+    std::normal_distribution<double> normal;
+    for (RigidPose& p : sim.poses) {
+      const Eigen::Vector3d n(normal(rng), normal(rng), normal(rng));
+      p.R = p.R * so3_exp(basis * (sd_deg * M_PI / 180).cwiseProduct(n));
+    }
+    const JointFit shaped = fit_joint(JointType::revolute, sim.poses);
+    JointFitOptions isotropic_options;
+    isotropic_options.estimate_rotation_shape = false;
+    const JointFit isotropic = fit_joint(JointType::revolute, sim.poses, isotropic_options);
+    shaped2 += std::pow(line_angle_deg(shaped.axis_b, sim.frame.axis_b), 2);
+    isotropic2 += std::pow(line_angle_deg(isotropic.axis_b, sim.frame.axis_b), 2);
+    // Principal sd of the estimated rotation noise, sigma_r sqrt(eig(S)), S = (W^T W)^-1.
+    const Eigen::Matrix3d& W = shaped.noise.rotation_whitening_a;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig((W.transpose() * W).inverse());
+    const Eigen::Vector3d sd = eig.eigenvalues().cwiseSqrt() * shaped.noise.rotation_rad * 180 / M_PI;
+    least_sd += sd[0] / trials;
+    largest_sd += sd[2] / trials;
+    direction_error += line_angle_deg(eig.eigenvectors().col(0), basis.col(2)) / trials;
+    const SimulatedJoint plain = simulate_joint(door(80, 45), rng);
+    isotropic_kept += fit_joint(JointType::revolute, plain.poses).noise.rotation_whitening_a == Eigen::Matrix3d::Identity();
+  }
+  EXPECT_NEAR(least_sd, sd_deg[2], 0.2 * sd_deg[2]);
+  EXPECT_NEAR(largest_sd, sd_deg[0], 0.2 * sd_deg[0]);
+  EXPECT_LT(direction_error, 5.0);
+  EXPECT_LT(shaped2, 0.8 * isotropic2);
+  EXPECT_GE(isotropic_kept, trials - 2);
+  std::printf("axis RMS %.3f deg (isotropic model %.3f); sd %.3f / %.3f deg; direction %.2f deg; isotropic kept %d/%d\n",
+              std::sqrt(shaped2 / trials), std::sqrt(isotropic2 / trials), least_sd, largest_sd, direction_error,
+              isotropic_kept, trials);
 }
 
 TEST(MlRefinement, FlagsRandomOutlierPosesAndStaysAccurate) {

@@ -37,9 +37,13 @@ void perpendicular_basis(const Eigen::Vector3d& v, Eigen::Vector3d* e1, Eigen::V
   *e2 = v.cross(*e1);
 }
 
-// Weighted Karcher mean of rotations (minimises sum w_i |log(R_i R0^T)|^2): chordal start,
-// then Gauss-Newton steps on the geodesic cost.
-Eigen::Matrix3d rotation_mean(const std::vector<RigidPose>& poses, const std::vector<double>& w) {
+// Weighted Karcher mean of rotations, minimising sum w_i |W R_i^T log(R_i R0^T)|^2 (the
+// whitened rotation residual of se3_residual.hpp, W = whitening_a): chordal start, then
+// Gauss-Newton steps on that cost, whose left step d (R0 <- exp([d]x) R0) solves
+//   (sum_i w_i M_i) d = sum_i w_i M_i log(R_i R0^T),   M_i = R_i W^T W R_i^T
+// (M_i = I for isotropic noise: the plain Karcher mean).
+Eigen::Matrix3d rotation_mean(const std::vector<RigidPose>& poses, const std::vector<double>& w,
+                              const Eigen::Matrix3d& whitening_a) {
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   double wsum = 0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
@@ -48,13 +52,16 @@ Eigen::Matrix3d rotation_mean(const std::vector<RigidPose>& poses, const std::ve
   }
   Eigen::Matrix3d R0 = project_to_rotation(sum);
   if (wsum <= 0) return R0;
+  const Eigen::Matrix3d WtW = whitening_a.transpose() * whitening_a;
   for (int it = 0; it < 5; ++it) {
-    Eigen::Vector3d step = Eigen::Vector3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (std::size_t i = 0; i < poses.size(); ++i) {
-      const Eigen::AngleAxisd aa(poses[i].R * R0.transpose());
-      step += w[i] * aa.angle() * aa.axis();
+      const Eigen::Matrix3d M = poses[i].R * WtW * poses[i].R.transpose();
+      H += w[i] * M;
+      g += w[i] * M * so3_log(poses[i].R * R0.transpose());
     }
-    step /= wsum;
+    const Eigen::Vector3d step = H.ldlt().solve(g);
     R0 = rotation_about(step.norm() > 0 ? step.normalized() : Eigen::Vector3d::UnitZ(), step.norm()) * R0;
     if (step.norm() < 1e-12) break;
   }
@@ -69,8 +76,9 @@ class Model {
   virtual ~Model() = default;
   // Fits the parameters to the active poses (robust: Cauchy loss with scale `cauchy_scale`).
   virtual void solve(const NoiseLevel& noise, bool robust, const std::vector<bool>& active) = 0;
-  // Unwhitened squared rotation (rad^2) and translation residual of pose i.
-  virtual void residual(int i, double* rot2, double* trans2) const = 0;
+  // Rotation residual log(R_obs R_model^T) (B's frame, rad) and squared translation residual of
+  // pose i, unwhitened.
+  virtual void residual(int i, Eigen::Vector3d* rot, double* trans2) const = 0;
   // Fills the type's parameters (and per-pose joint variables) of `fit`.
   virtual void export_to(JointFit* fit, const std::vector<bool>& active) const = 0;
   // Information at the optimum for the active poses (false: closed-form model, none). Re-sets
@@ -264,6 +272,9 @@ struct Information {
   Eigen::MatrixXd covariance;  // of the globals: inverse of the Schur complement
   double hat_rotation = 0;     // trace of the hat matrix J (J^T J)^-1 J^T over rotation rows
   double hat_translation = 0;  // ... over translation rows
+  // sum_i (I - H_i) over the rotation rows (3 x 3, H_i pose i's diagonal hat block): the expected
+  // scatter sum_i r_i r_i^T of the whitened rotation residuals when the noise is right.
+  Eigen::Matrix3d rotation_residual_dof = Eigen::Matrix3d::Zero();
   // REML Fisher information of (log sigma_r^2, log sigma_t^2) (joint_models.hpp).
   Eigen::Matrix2d noise_information = Eigen::Matrix2d::Zero();
 };
@@ -321,6 +332,7 @@ bool schur_information(const std::vector<bool>& active, const std::function<Pose
   }
   info->covariance = S.completeOrthogonalDecomposition().pseudoInverse();
   info->hat_rotation = info->hat_translation = 0;
+  info->rotation_residual_dof.setZero();
   // Hat block of pose i: P_i + Jg_i C Jg_i^T (orthogonal split of the column space).
   // REML information I_ab = 1/2 tr(M D_a M D_b) of the residual projection
   // M = blockdiag(Q_i) - G C G^T (Q_i = I - P_i, G the stacked projected Jg_i, D_a the rows of
@@ -335,6 +347,7 @@ bool schur_information(const std::vector<bool>& active, const std::function<Pose
   for (const PoseJacobian& b : J) {
     const Eigen::MatrixXd H = b.latent + b.global * info->covariance * b.global.transpose();
     info->hat_rotation += H.topLeftCorner(3, 3).trace();
+    info->rotation_residual_dof += Eigen::Matrix3d::Identity() - H.topLeftCorner(3, 3);
     info->hat_translation += H.bottomRightCorner(num_rows - 3, num_rows - 3).trace();
     const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(num_rows, num_rows) - b.latent;
     for (int a = 0; a < 2; ++a) {
@@ -366,14 +379,15 @@ class RigidPrismaticModel final : public Model {
     // Iteratively reweighted least squares for the Cauchy loss rho(s) = b log(1 + s / b):
     // weight 1 / (1 + s / b) (a single pass when not robust).
     for (int it = 0; it < (robust ? 20 : 1); ++it) {
-      fit_weighted(w);
+      fit_weighted(w, noise.rotation_whitening_a);
       if (!robust) break;
       double change = 0;
       for (int i = 0; i < n; ++i) {
         if (!active[i]) continue;
-        double r2, t2;
-        residual(i, &r2, &t2);
-        const double s = r2 / sq(noise.rotation_rad) + t2 / sq(noise.translation);
+        Eigen::Vector3d rot;
+        double t2;
+        residual(i, &rot, &t2);
+        const double s = (rotation_whitening(noise, poses_[i].R) * rot).squaredNorm() + t2 / sq(noise.translation);
         const double wi = 1.0 / (1.0 + s / cauchy_scale(type_));
         change = std::max(change, std::abs(wi - w[i]));
         w[i] = wi;
@@ -382,8 +396,8 @@ class RigidPrismaticModel final : public Model {
     }
   }
 
-  void residual(int i, double* rot2, double* trans2) const override {
-    *rot2 = sq(rotation_angle(poses_[i].R * R0_.transpose()));
+  void residual(int i, Eigen::Vector3d* rot, double* trans2) const override {
+    *rot = so3_log(poses_[i].R * R0_.transpose());
     const Eigen::Vector3d v = poses_[i].t - (t0_ + d_[i] * u_);
     *trans2 = v.squaredNorm();
   }
@@ -402,8 +416,8 @@ class RigidPrismaticModel final : public Model {
  private:
   static double sq(double x) { return x * x; }
 
-  void fit_weighted(const std::vector<double>& w) {
-    R0_ = rotation_mean(poses_, w);
+  void fit_weighted(const std::vector<double>& w, const Eigen::Matrix3d& rotation_whitening_a) {
+    R0_ = rotation_mean(poses_, w, rotation_whitening_a);
     double wsum = 0;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (std::size_t i = 0; i < poses_.size(); ++i) {
@@ -520,12 +534,13 @@ class AxisCost final : public ceres::SizedCostFunction<6, kNumAxisGlobals, 2> {
     const Eigen::Vector3d t = cb - rot.R * ca + s * rot.lb;
     const Eigen::Vector3d w = so3_log(obs_.R * rot.R.transpose());
     Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
-    r.head<3>() = w / noise_->rotation_rad;
+    const Eigen::Matrix3d Wr = rotation_whitening(*noise_, obs_.R);
+    r.head<3>() = Wr * w;
     r.tail<3>() = (obs_.t - t) / noise_->translation;
     if (!jacobians) return true;
-    // d r_rot = -Jr^-1(w) R e / sigma_r; d r_t = -dt / sigma_t with
+    // d r_rot = -Wr Jr^-1(w) R e (Wr of se3_residual.hpp); d r_t = -dt / sigma_t with
     // dt = R [ca]x e + s dlb (+ direct terms of each parameter).
-    const Eigen::Matrix3d A = -so3_right_jacobian_inverse(w) * rot.R / noise_->rotation_rad;
+    const Eigen::Matrix3d A = -Wr * so3_right_jacobian_inverse(w) * rot.R;
     const Eigen::Matrix3d B = rot.R * skew(ca);
     const double it = -1.0 / noise_->translation;
     using J6 = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
@@ -635,11 +650,11 @@ class AxisModel final : public Model {
         [this](int i) { return &latent_[2 * i]; });
   }
 
-  void residual(int i, double* rot2, double* trans2) const override {
+  void residual(int i, Eigen::Vector3d* rot, double* trans2) const override {
     Eigen::Matrix3d R;
     Eigen::Vector3d t;
     AxisCost::model_pose(frame_, g_, &latent_[2 * i], &R, &t);
-    *rot2 = so3_log(poses_[i].R * R.transpose()).squaredNorm();
+    *rot = so3_log(poses_[i].R * R.transpose());
     *trans2 = (poses_[i].t - t).squaredNorm();
   }
 
@@ -761,10 +776,11 @@ class PlanarCost final : public ceres::SizedCostFunction<4, 2, 2, 1, 1> {
     const AxisRotation rot(*frame_, x[0], x[1], x[3][0]);
     const Eigen::Vector3d w = so3_log(obs_.R * rot.R.transpose());
     Eigen::Map<Eigen::Vector4d> r(residuals);
-    r.head<3>() = w / noise_->rotation_rad;
+    const Eigen::Matrix3d Wr = rotation_whitening(*noise_, obs_.R);
+    r.head<3>() = Wr * w;
     r[3] = (rot.lb.dot(obs_.t) - x[2][0]) / noise_->translation;
     if (!jacobians) return true;
-    const Eigen::Matrix3d A = -so3_right_jacobian_inverse(w) * rot.R / noise_->rotation_rad;
+    const Eigen::Matrix3d A = -Wr * so3_right_jacobian_inverse(w) * rot.R;
     const double it = 1.0 / noise_->translation;
     using J4 = Eigen::Matrix<double, 4, Eigen::Dynamic, Eigen::RowMajor>;
     for (int b = 0; b < 2; ++b) {
@@ -824,10 +840,10 @@ class PlanarModel final : public Model {
         [this](int i) { return &theta_[i]; });
   }
 
-  void residual(int i, double* rot2, double* trans2) const override {
-    const AxisRotation rot(frame_, p_, q_, theta_[i]);
-    *rot2 = so3_log(poses_[i].R * rot.R.transpose()).squaredNorm();
-    *trans2 = std::pow(rot.lb.dot(poses_[i].t) - h_, 2);
+  void residual(int i, Eigen::Vector3d* rot, double* trans2) const override {
+    const AxisRotation model(frame_, p_, q_, theta_[i]);
+    *rot = so3_log(poses_[i].R * model.R.transpose());
+    *trans2 = std::pow(model.lb.dot(poses_[i].t) - h_, 2);
   }
 
   bool information(const NoiseLevel& noise, const std::vector<bool>& active, Information* info) override {
@@ -876,7 +892,8 @@ class SphericalCost final : public ceres::SizedCostFunction<6, 3, 3, 3> {
     const Eigen::Matrix3d R = *R0_ * so3_exp(d);
     const Eigen::Vector3d w = so3_log(obs_.R * R.transpose());
     Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
-    r.head<3>() = w / noise_->rotation_rad;
+    const Eigen::Matrix3d Wr = rotation_whitening(*noise_, obs_.R);
+    r.head<3>() = Wr * w;
     r.tail<3>() = (obs_.t - (cb - R * ca)) / noise_->translation;
     if (!jacobians) return true;
     const double it = 1.0 / noise_->translation;
@@ -892,10 +909,10 @@ class SphericalCost final : public ceres::SizedCostFunction<6, 3, 3, 3> {
       J.bottomRows<3>() = -it * Eigen::Matrix3d::Identity();
     }
     if (jacobians[2]) {
-      // e = Jr(d) dd; d r_rot = -Jr^-1(w) R e / sigma_r; d t = R [ca]x e.
+      // e = Jr(d) dd; d r_rot = -Wr Jr^-1(w) R e; d t = R [ca]x e.
       const Eigen::Matrix3d e = so3_right_jacobian(d);
       Eigen::Map<J6> J(jacobians[2]);
-      J.topRows<3>() = -so3_right_jacobian_inverse(w) * R * e / noise_->rotation_rad;
+      J.topRows<3>() = -Wr * so3_right_jacobian_inverse(w) * R * e;
       J.bottomRows<3>() = -it * R * skew(ca) * e;
     }
     return true;
@@ -943,9 +960,9 @@ class SphericalModel final : public Model {
         [this](int i) { return &d_[3 * i]; });
   }
 
-  void residual(int i, double* rot2, double* trans2) const override {
+  void residual(int i, Eigen::Vector3d* rot, double* trans2) const override {
     const Eigen::Matrix3d R = rotation(i);
-    *rot2 = so3_log(poses_[i].R * R.transpose()).squaredNorm();
+    *rot = so3_log(poses_[i].R * R.transpose());
     *trans2 = (poses_[i].t - (Eigen::Vector3d(cb_) - R * Eigen::Vector3d(ca_))).squaredNorm();
   }
 
@@ -1007,6 +1024,53 @@ std::unique_ptr<Model> make_model(JointType type, const std::vector<RigidPose>& 
 
 double square(double x) { return x * x; }
 
+// chi^2 quantile at the 3-sigma level (0.9973) with 5 degrees of freedom.
+constexpr double kChi2Quantile5ThreeSigma = 18.21;
+
+// The direction dependence of the rotation noise (se3_residual.hpp) from the scatter
+// C = sum_i r_i r_i^T of the inliers' rotation residuals whitened with the current W and
+// sigma_r, and its expectation D = sum_i (I - H_i) were W right (Information). In the whitened
+// coordinates the residual covariance is estimated (REML-like, fitted freedoms removed per
+// direction) by K = D^-1/2 C D^-1/2, so e_A has covariance sigma_r^2 W^-1 K W^-1 and the new
+// W = S^-1/2 with S = W^-1 K W^-1 / det(.)^(1/3). Directions of D with less than a tenth of the
+// mean dof (the joint angle absorbs the rotation about the axis when the lever arm is short),
+// or fewer than 3, carry no information on their own variance and keep the mean one; with
+// fewer than two such directions W is kept. From the isotropic noise
+// (W = I) the shape is adopted only when the likelihood-ratio test of isotropy rejects it,
+//   nu (3 ln(tr K / 3) - ln det K) > q_0.9973(chi^2_5),   nu = tr D / 3,
+// so that isotropic noise keeps the isotropic model and its full efficiency.
+Eigen::Matrix3d updated_rotation_whitening(const Eigen::Matrix3d& W, const Eigen::Matrix3d& C,
+                                           const Eigen::Matrix3d& D) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_d(D);
+  const Eigen::Vector3d d = eig_d.eigenvalues();
+  const double mean_dof = d.sum() / 3;
+  if (!(mean_dof > 0)) return W;
+  // K in D's eigenbasis, then back.
+  const Eigen::Matrix3d V = eig_d.eigenvectors();
+  Eigen::Matrix3d K = V.transpose() * C * V;
+  bool determined[3];
+  int num_determined = 0;
+  for (int k = 0; k < 3; ++k) num_determined += (determined[k] = d[k] >= std::max(3.0, 0.1 * mean_dof));
+  if (num_determined < 2) return W;
+  double determined_variance = 0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) K(a, b) = determined[a] && determined[b] ? K(a, b) / std::sqrt(d[a] * d[b]) : 0.0;
+  for (int k = 0; k < 3; ++k) determined_variance += determined[k] ? K(k, k) / num_determined : 0.0;
+  for (int k = 0; k < 3; ++k)
+    if (!determined[k]) K(k, k) = determined_variance;
+  K = V * K * V.transpose();
+  const double det = K.determinant();
+  if (!(det > 0)) return W;
+  const bool isotropic = W == Eigen::Matrix3d::Identity();  // exactly, until a shape is adopted
+  if (isotropic && mean_dof * (3 * std::log(K.trace() / 3) - std::log(det)) <= kChi2Quantile5ThreeSigma) return W;
+  const Eigen::Matrix3d W_inv = W.inverse();
+  const Eigen::Matrix3d S = W_inv * K * W_inv / std::cbrt(det / (W.determinant() * W.determinant()));
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_s(0.5 * (S + S.transpose()));
+  const Eigen::Matrix3d W_new = eig_s.eigenvectors() * eig_s.eigenvalues().cwiseInverse().cwiseSqrt().asDiagonal() *
+                                eig_s.eigenvectors().transpose();
+  return W_new.allFinite() ? W_new : W;
+}
+
 JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
                  const JointFitStart& fit_start, const JointFit* previous) {
   const int n = static_cast<int>(poses.size());
@@ -1021,10 +1085,17 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
 
   JointFit fit;
   fit.type = type;
+  // Per pose: the rotation residual in A's frame (e_A of se3_residual.hpp), its squared norm
+  // whitened by the noise's direction dependence only (rot2, rad^2), the squared translation
+  // residual, and s_i.
+  std::vector<Eigen::Vector3d> rot_a(n);
   std::vector<double> rot2(n), trans2(n), s(n);
   const auto evaluate = [&]() {
     for (int i = 0; i < n; ++i) {
-      model->residual(i, &rot2[i], &trans2[i]);
+      Eigen::Vector3d rot;
+      model->residual(i, &rot, &trans2[i]);
+      rot_a[i] = poses[i].R.transpose() * rot;
+      rot2[i] = (noise.rotation_whitening_a * rot_a[i]).squaredNorm();
       s[i] = rot2[i] / square(noise.rotation_rad) + trans2[i] / square(noise.translation);
     }
   };
@@ -1076,6 +1147,19 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
     // Floors: 1e-3 of the start's noise (a rotation noise the fit cannot see from the
     // translations tends to 0, where the information degenerates), and 1e-9 rad.
     e.rotation_rad = std::max(e.rotation_rad, std::max(1e-9, 1e-3 * start.rotation_rad));
+    if (options.estimate_rotation_shape) {
+      // The direction dependence of the rotation noise (updated_rotation_whitening). Rigid and
+      // prismatic have no hat matrix: their mean rotation takes one dof per direction.
+      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < n; ++i)
+        if (inlier[i]) {
+          const Eigen::Vector3d r = noise.rotation_whitening_a * rot_a[i] / noise.rotation_rad;
+          scatter += r * r.transpose();
+        }
+      const Eigen::Matrix3d expected_scatter =
+          have_info ? info.rotation_residual_dof : Eigen::Matrix3d(std::max(m - 1, 0) * Eigen::Matrix3d::Identity());
+      e.rotation_whitening_a = updated_rotation_whitening(noise.rotation_whitening_a, scatter, expected_scatter);
+    }
     e.translation = std::max(e.translation, 1e-9 * (1.0 + start.translation));
     fit.noise_dof[0] = std::max(effective_dof[0], 0.0);
     fit.noise_dof[1] = std::max(effective_dof[1], 0.0);
@@ -1119,7 +1203,8 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
     for (int i = 0; i < n; ++i) inlier[i] = !options.robust || s[i] <= threshold;
     const NoiseLevel e = estimate_noise(inlier);
     const bool converged = std::abs(e.rotation_rad / noise.rotation_rad - 1) < kNoiseTolerance &&
-                           std::abs(e.translation / noise.translation - 1) < kNoiseTolerance;
+                           std::abs(e.translation / noise.translation - 1) < kNoiseTolerance &&
+                           (e.rotation_whitening_a - noise.rotation_whitening_a).norm() < kNoiseTolerance;
     noise = e;
     if (converged) break;
     evaluate();  // whitened with the new noise for the next round's outlier test
@@ -1134,7 +1219,7 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
   for (int i = 0; i < n; ++i) {
     fit.outlier[i] = options.robust && s[i] > threshold;
     fit.num_outliers += fit.outlier[i];
-    fit.rotation_residual_rad[i] = std::sqrt(rot2[i]);
+    fit.rotation_residual_rad[i] = rot_a[i].norm();
     fit.translation_residual[i] = std::sqrt(trans2[i]);
     fit.chi2 += std::min(s[i], outlier_cost(n));
     inlier[i] = !fit.outlier[i];

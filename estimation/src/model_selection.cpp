@@ -98,6 +98,7 @@ JointSelection select_joint_type(const std::vector<RigidPose>& poses,
     JointFitOptions own_options;
     own_options.max_noise_rounds = 2;
     own_options.covariance = false;  // the estimate is the noise of the last round
+    own_options.estimate_rotation_shape = false;  // isotropic shared noise (model_selection.hpp)
     const int num_types = static_cast<int>(options.types.size());
     for (int k = 0; k < num_types; ++k) {
       const JointType type = options.types[k];

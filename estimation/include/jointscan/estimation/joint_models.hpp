@@ -74,6 +74,23 @@ int joint_parameter_count(JointType type, int num_poses);
 // estimate, nu_a = 2 / (I^-1)_aa, say how well it is determined (for the spherical model with a
 // short lever arm the observed rotations fix its free rotations almost alone, and nu_r, of order
 // 2 m a^2, is near 0).
+// The rotation noise may depend on direction (NoiseLevel::rotation_whitening_a,
+// se3_residual.hpp: covariance sigma_r^2 S of the rotation residual in A's frame, det S = 1).
+// Each round also re-estimates S from the inliers' rotation residuals against their expected
+// scatter sum_i (I - H_i) (updated_rotation_whitening in joint_models.cpp has the equations),
+// adopted from the isotropic noise only when the likelihood-ratio test of isotropy rejects at
+// the 3-sigma level. Why, and why A's frame: a tracked marker's orientation error is fixed to
+// the marker. In the kitchen logs (articulation-logs/kitchen, revolute fit from the positions
+// alone), the rotation residuals have sd 0.16 / 0.82 / 1.91 degrees about the principal axes in
+// A's frame for M2U00389, the least about the marker's normal (A's z; 0.05-0.11 degrees in
+// every log, doors and drawers alike, against 0.25-2.9 about the in-plane axes), and the
+// least-noise direction is tighter in A's frame than in B's in 5 of the 7 doors. Most of it is
+// systematic, not white: successive poses differ by only 0.07 / 0.25 / 0.27 degrees, and the
+// in-plane components drift with the joint angle (by up to 4 degrees over M2U00389's turn), which
+// turns the orientations about an axis 2.95 degrees from the normal of the positions' plane.
+// Weighted isotropically, the orientations decide that door's axis (2.7 degrees off); with S
+// they count mainly through the precise rotation about the normal and the positions decide the
+// tilt (1.7 degrees). Simulated isotropic noise is left isotropic by the test.
 // Per-pose squared residual s_i = |r_i|^2 (whitened, se3_residual.hpp) above which a pose is an
 // outlier: the 99.9% quantile of chi^2 with the residual's size (6 values; 4 for planar).
 double outlier_threshold(JointType type);
@@ -128,6 +145,9 @@ struct JointFitOptions {
   // changes by less than 1% (else used as given). Zero entries: the start's noise.
   NoiseLevel noise;
   bool estimate_noise = true;
+  // With estimate_noise: also the direction dependence of the rotation noise (above); else the
+  // noise's rotation_whitening_a is kept.
+  bool estimate_rotation_shape = true;
   int max_noise_rounds = 8;
   bool robust = true;  // Cauchy loss during the fit, outliers dropped for the final solve
   // Evaluate the Fisher information at the optimum for noise_estimate, noise_estimable,

@@ -9,6 +9,11 @@
 // smallest estimate among those that can estimate it (enough effective dof, noise_estimable)
 // and explain at least half of the poses (a type that does not hold the motion inflates its
 // estimate with its misfit; one that contains the true type estimates the noise without bias).
+// The shared noise is isotropic (JointFitOptions::estimate_rotation_shape off): the direction
+// dependence of the rotation noise (joint_models.hpp) is estimated by the winner's final refit
+// only. A type that does not hold the motion leaves a structured misfit that a shape would
+// absorb: with the shape of the maximal types in the shared noise, 19 of 200 simulated ball
+// joints (30 degrees, 50 poses, 1 degree / 1 mm) were taken for revolute ones.
 // A maximal type that cannot estimate a part still tests it: fitted with the shared noise, its
 // REML score statistic (noise_score_z) must not reject it as too large,
 //   z_a = (chi2_a - dof_a) / (2 sqrt(I_aa)) >= -3;

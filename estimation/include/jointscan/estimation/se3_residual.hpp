@@ -6,7 +6,9 @@
 //   R_obs = exp([w]x) R_model,  w ~ N(0, sigma_r^2 I3)   (rotation noise in B's frame, left)
 //   t_obs = t_model + v,        v ~ N(0, sigma_t^2 I3)
 // so the whitened residual whose squared norm is -2 log-likelihood (up to a constant) is
-//   r = [ log(R_obs R_model^T) / sigma_r ;  (t_obs - t_model) / sigma_t ]   (6 values).
+//   r = [ log(R_obs R_model^T) / sigma_r ;  (t_obs - t_model) / sigma_t ]   (6 values)
+// (with a direction-dependent rotation noise, NoiseLevel below, the rotation part is
+// rotation_whitening(noise, R_obs) log(R_obs R_model^T)).
 // With the model rotation perturbed on the right, R_model exp([e]x) (e in A's frame), the
 // rotation part changes by  d log = -Jr^-1(w) R_model e  (w = log(R_obs R_model^T)), which is
 // what the analytic Jacobians of the fits use.
@@ -15,11 +17,20 @@
 
 namespace jointscan {
 
-// Per-axis rotation noise (radians) and per-coordinate translation noise (input units).
+// Per-axis rotation noise (radians) and per-coordinate translation noise (input units), and
+// the direction dependence of the rotation noise: the rotation residual in A's frame,
+//   e_A = R_obs^T log(R_obs R_model^T)   (= e when R_obs = R_model exp([e]x), noise fixed to A),
+// has covariance rotation_rad^2 (W^T W)^-1, W = rotation_whitening_a (symmetric, det 1). The
+// identity is the isotropic noise above (then e_A and w have the same distribution).
 struct NoiseLevel {
   double rotation_rad = 0;
   double translation = 0;
+  Eigen::Matrix3d rotation_whitening_a = Eigen::Matrix3d::Identity();
 };
+
+// The matrix taking w = log(R_obs R_model^T) to the whitened rotation residual:
+// W R_obs^T / sigma_r.
+Eigen::Matrix3d rotation_whitening(const NoiseLevel& noise, const Eigen::Matrix3d& R_obs);
 
 // [v]x: the matrix of the cross product v x .
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);
