@@ -130,10 +130,9 @@ TEST_F(ProcessPliers, MatchesTheGroundTruth) {
   for (const auto& row : counts)
     for (std::size_t c : row) total += c;
   const double label_accuracy = static_cast<double>(right) / total;
-  // Issue 6 asks for 97%; points on surfaces that each part's motion leaves on themselves
-  // (the pivot bosses and the rivet, symmetric about the axis) are not told apart yet
-  // (96.3%). This bound guards what is reached.
-  EXPECT_GE(label_accuracy, 0.955);
+  // Issue 6's figure (97.5% reached; what is left is mostly the rivet, which turns about its
+  // own axis and touches only the moving half's boss: no motion or geometry assigns it).
+  EXPECT_GE(label_accuracy, 0.97);
 
   const Eigen::Vector3d axis = vec(report["joint"]["axis"]).normalized();
   const Eigen::Vector3d true_axis = vec(truth["axis_dir"]).normalized();
