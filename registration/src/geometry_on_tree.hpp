@@ -21,10 +21,9 @@ std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& point
                                        int max_samples);
 
 // The least-squares plane through the k nearest points around a query (LocalGeometry's
-// normal, plane_rms and boundary at one point).
+// normal and boundary at one point).
 struct PlaneFit {
   Eigen::Vector3d normal;  // unit, facing the viewpoint
-  double rms = 0;
   bool boundary = false;
 };
 

@@ -19,6 +19,30 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
+// The centroid and principal axes of points[index[0 .. k)]: the eigenvectors of their
+// covariance, by increasing variance (column 0 is the least-squares plane's normal).
+struct PrincipalAxes {
+  Eigen::Vector3d mean;
+  Eigen::Matrix3d frame;
+};
+
+PrincipalAxes principal_axes(const std::vector<Eigen::Vector3d>& points, const int* index, int k) {
+  PrincipalAxes a;
+  a.mean = Eigen::Vector3d::Zero();
+  for (int j = 0; j < k; ++j) a.mean += points[index[j]];
+  a.mean /= k;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < k; ++j) {
+    const Eigen::Vector3d d = points[index[j]] - a.mean;
+    cov += d * d.transpose();
+  }
+  cov /= k;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);
+  a.frame = eig.eigenvectors();
+  return a;
+}
+
 }  // namespace
 
 std::vector<Eigen::Vector3d> every_nth(const std::vector<Eigen::Vector3d>& points,
@@ -60,18 +84,15 @@ namespace {
 void fit_planes(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
                 const std::vector<Eigen::Vector3d>& queries, int k,
                 const Eigen::Vector3d& viewpoint, int threads,
-                std::vector<Eigen::Vector3d>* normals, std::vector<double>* plane_rms,
-                std::vector<char>* boundary) {
+                std::vector<Eigen::Vector3d>* normals, std::vector<char>* boundary) {
   const int n = static_cast<int>(queries.size());
   normals->resize(n);
-  plane_rms->resize(n);
   boundary->resize(n);
   parallel_blocks(n, threads, [&](int begin, int end, int) {
     PlaneFitter fitter(points, tree, k, viewpoint);
     for (int i = begin; i < end; ++i) {
       const PlaneFit f = fitter.fit(queries[i]);
       (*normals)[i] = f.normal;
-      (*plane_rms)[i] = f.rms;
       (*boundary)[i] = f.boundary;
     }
   });
@@ -84,27 +105,13 @@ PlaneFitter::PlaneFitter(const std::vector<Eigen::Vector3d>& points, const KdTre
     : points_(points), tree_(tree), k_(k), viewpoint_(viewpoint), result_(k), found_(k),
       index_(k), d2_(k) {}
 
-// The smallest eigenvector of the neighbourhood covariance is the normal (facing the
-// viewpoint) and the square root of the smallest eigenvalue the RMS distance of the
-// neighbours from the plane.
 PlaneFit PlaneFitter::fit(const Eigen::Vector3d& query) {
   tree_.knn(query, &result_, found_.data(), index_.data(), d2_.data());
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int j = 0; j < k_; ++j) mean += points_[index_[j]];
-  mean /= k_;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (int j = 0; j < k_; ++j) {
-    const Eigen::Vector3d d = points_[index_[j]] - mean;
-    cov += d * d.transpose();
-  }
-  cov /= k_;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-  eig.computeDirect(cov);
+  const PrincipalAxes axes = principal_axes(points_, index_.data(), k_);
   PlaneFit f;
-  f.normal = eig.eigenvectors().col(0);
+  f.normal = axes.frame.col(0);
   if (f.normal.dot(viewpoint_ - query) < 0) f.normal = -f.normal;
-  f.rms = std::sqrt(std::max(0.0, eig.eigenvalues()[0]));
-  const Eigen::Vector3d offset = mean - query;
+  const Eigen::Vector3d offset = axes.mean - query;
   const double radius = std::sqrt(static_cast<double>(d2_[k_ - 1]));
   f.boundary = (offset - offset.dot(f.normal) * f.normal).norm() > 0.3 * radius;
   return f;
@@ -137,17 +144,9 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
     std::vector<Eigen::Matrix<double, 6, 1>> rows(k);
     for (int i = begin; i < end; ++i) {
       tree.knn(queries[i], &result, found.data(), index.data(), d2.data());
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      for (int j = 0; j < k; ++j) mean += points[index[j]];
-      mean /= k;
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (int j = 0; j < k; ++j) {
-        local[j] = points[index[j]] - mean;
-        cov += local[j] * local[j].transpose();
-      }
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-      eig.computeDirect(cov);
-      const Eigen::Matrix3d frame = eig.eigenvectors();  // column 0: the normal
+      const PrincipalAxes axes = principal_axes(points, index.data(), k);
+      for (int j = 0; j < k; ++j) local[j] = points[index[j]] - axes.mean;
+      const Eigen::Matrix3d& frame = axes.frame;  // column 0: the normal
       // Tangent coordinates in units of the neighbourhood radius keep the 6x6 system
       // well conditioned whatever the units of the scan.
       const double scale = 1.0 / std::max(std::sqrt(static_cast<double>(d2[k - 1])), 1e-300);
@@ -187,7 +186,7 @@ LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points
   if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
   k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
   LocalGeometry g;
-  fit_planes(points, tree, points, k, viewpoint, threads, &g.normals, &g.plane_rms, &g.boundary);
+  fit_planes(points, tree, points, k, viewpoint, threads, &g.normals, &g.boundary);
   g.noise_sigma = quadric_noise_sigma(points, tree, k, 4000, threads);
   return g;
 }

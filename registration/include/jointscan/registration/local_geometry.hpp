@@ -1,6 +1,6 @@
 #pragma once
 // Local surface geometry of a scan from its k nearest neighbours: point spacing, normals and
-// the sensor noise seen as the scatter of points about their local tangent plane. These set
+// the sensor noise seen as the scatter of points about their local quadric surface. These set
 // every length scale of registration, so scans in metres and in millimetres behave alike.
 #include <Eigen/Core>
 #include <vector>
@@ -14,9 +14,6 @@ double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points,
 
 struct LocalGeometry {
   std::vector<Eigen::Vector3d> normals;  // unit, one per point, facing `viewpoint`
-  // Per point: RMS distance of its neighbours from their least-squares plane,
-  // sqrt(lambda_min) of the neighbourhood covariance (noise plus curvature).
-  std::vector<double> plane_rms;
   // Per point: on the edge of the scanned surface (a hole or the silhouette), i.e. the
   // centroid of its neighbours lies more than 0.3 neighbourhood radii away from it in the
   // tangent plane (a half-disc neighbourhood puts it 0.42 radii away, a full one near 0).
