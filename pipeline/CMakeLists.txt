@@ -2,6 +2,7 @@
 add_library(jointscan_pipeline
   src/greedy_mesh.cpp
   src/joint_estimate.cpp
+  src/joint_refinement.cpp
   src/mesh.cpp
   src/output_folder.cpp
   src/process.cpp
@@ -13,4 +14,4 @@ target_include_directories(jointscan_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_include_directories(jointscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_pipeline
   PUBLIC jointscan_segmentation jointscan_registration jointscan_estimation jointscan_io Eigen3::Eigen
-  PRIVATE OpenMeshCore nlohmann_json::nlohmann_json ${PCL_SEARCH_LIBRARIES} ${PCL_KDTREE_LIBRARIES})
+  PRIVATE Ceres::ceres OpenMeshCore nlohmann_json::nlohmann_json ${PCL_SEARCH_LIBRARIES} ${PCL_KDTREE_LIBRARIES})

@@ -101,6 +101,8 @@ JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_movin
                                       shift * fit.uncertainty.axis_b_deg / kDegPerRad);
   for (std::size_t i = 0; i < fit.outlier.size(); ++i)
     if (fit.outlier[i]) out.outlier_poses.push_back(static_cast<int>(i));
+  for (double r : fit.rotation_residual_rad) out.rotation_residual_deg.push_back(r * kDegPerRad);
+  out.translation_residual = fit.translation_residual;
   return out;
 }
 

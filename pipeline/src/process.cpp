@@ -5,12 +5,14 @@
 #include <filesystem>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
 
 #include "jointscan/errors.hpp"
 #include "jointscan/pipeline/joint_estimate.hpp"
+#include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/pipeline/mesh.hpp"
 #include "jointscan/pipeline/output_folder.hpp"
 #include "jointscan/pipeline/progress.hpp"
@@ -43,9 +45,13 @@ constexpr double kMinMovingFraction = 0.01;
 constexpr double kMinJointRangeDeg = 1.0;
 // Below this range the axis is weakly determined (the paper's hard case is ~30 deg).
 constexpr double kSmallJointRangeDeg = 15.0;
-constexpr int kMaxRelabelRounds = 2;
-// At least this fraction of the scans with part poses that the joint does not explain: no joint.
+// At least this fraction of the scans whose moving part the joint puts off its tracked pose (by
+// more than the match distance): no joint.
 constexpr double kMaxOutlierPoseFraction = 0.25;
+// A joint whose poses move the moving part (RMS over the scans it explains) by more than this
+// many match distances from its tracked poses does not explain them: the tracking put the part
+// on its surfaces, the joint would put it off them (good tracking: a tenth of one).
+constexpr double kMaxJointResidualMatches = 1.0;
 // An axis whose point the part poses fix only to this fraction of the object's size (1 sigma,
 // of the reference scan's bounding-box diagonal) is no result: a helical or cylindrical joint
 // fits the poses of a failed tracking with an axis anywhere (good tracking: under 1%).
@@ -53,6 +59,9 @@ constexpr double kMaxAxisPointSigmaFraction = 0.05;
 // Registration works on an even subsample of each cloud: its result is a transform, and a few
 // thousand points determine it as well as all of them (the labels come from segmentation).
 constexpr std::size_t kRegistrationPoints = 4000;
+// The joint refinement's points per part and scan (joint_refinement.hpp): it solves for all
+// scans' poses at once, and half the registration's points per part fix them as well.
+constexpr std::size_t kRefinementPoints = kRegistrationPoints / 2;
 // An ICP that stops unconverged is continued from where it stopped at most this often.
 constexpr int kMaxRegistrationRestarts = 2;
 // The global pre-alignment is tried only when the ICP leaves more than 40% of the source off
@@ -62,7 +71,6 @@ constexpr double kConfidentOverlap = 0.6;
 constexpr std::size_t kOverlapPoints = 1000;
 constexpr double kOverlapFinalStep = 0.1;
 constexpr int kMaxOverlapEvaluations = 150;
-constexpr double kLabelsSettled = 0.002;  // fraction of points changing label
 
 const Rgb kBaseColor{70, 130, 180}, kMovingColor{230, 120, 40}, kUnassignedColor{160, 160, 160},
     kAxisColor{220, 30, 30};
@@ -226,10 +234,11 @@ Eigen::Isometry3d maximise_overlap(const PointCloud& source, const PreparedTarge
 
 // The robust ICP from each start; the result with the best score, its overlap then maximised
 // and the ICP run once more from there (see maximise_overlap). `source_noise` is the sensor
-// noise of the scan `source` comes from (Scan::noise), so that no call re-estimates it.
+// noise of the scan `source` comes from (Scan::noise), so that no call re-estimates it. The
+// starts run on `threads` threads (the result does not depend on it: ties go to the first).
 Fit best_registration(const PointCloud& source, double source_noise, const PreparedTarget& target,
                       const std::vector<Eigen::Isometry3d>& starts, double match_distance,
-                      Fit best = {}) {
+                      Fit best = {}, int threads = 1) {
   registration::RegistrationOptions options;
   options.threads = 1;
   options.source_noise_sigma = source_noise;
@@ -243,10 +252,10 @@ Fit best_registration(const PointCloud& source, double source_noise, const Prepa
                matched_fraction(source, target, r.T_target_from_source, match_distance), r.inlier_rmse};
   };
   const double incoming = best.score;
-  for (const auto& start : starts) {
-    const Fit fit = run(start);
+  std::vector<Fit> fits(starts.size());
+  segmentation::parallel_for(static_cast<int>(starts.size()), threads, [&](int k) { fits[k] = run(starts[k]); });
+  for (const Fit& fit : fits)
     if (fit.score > best.score) best = fit;
-  }
   if (best.score > incoming) {
     const Fit polished = run(maximise_overlap(source, target, best.T_target_from_source, match_distance));
     if (polished.score >= best.score) best = polished;
@@ -271,15 +280,6 @@ Fit better_with_global(const PointCloud& source, double source_noise, const Poin
 
 std::size_t count_label(const std::vector<std::int32_t>& labels, std::int32_t part) {
   return static_cast<std::size_t>(std::count(labels.begin(), labels.end(), part));
-}
-
-double changed_fraction(const ScanLabels& a, const ScanLabels& b) {
-  std::size_t changed = 0, total = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    for (std::size_t k = 0; k < a[i].size(); ++k) changed += a[i][k] != b[i][k];
-    total += a[i].size();
-  }
-  return total ? static_cast<double>(changed) / total : 0.0;
 }
 
 std::string fmt(double v, int precision = 2) {
@@ -349,6 +349,36 @@ std::vector<Eigen::Isometry3d> contact_turns(const PointCloud& base, const Point
       turns.push_back(G);
     }
   return turns;
+}
+
+// Starts for the motion of the part that a link between scans i and nb did not follow: the
+// link's T_nb_from_i after turns of scan i about the contact between the points it puts on nb
+// and those it leaves off (contact_turns: a joint step is a turn about such a line).
+std::vector<Eigen::Isometry3d> turned_link_starts(const PointCloud& cloud_i, const PreparedTarget& target_nb,
+                                                  const Eigen::Isometry3d& T_nb_from_i, double spacing,
+                                                  double match_distance) {
+  const std::vector<std::uint8_t> on = points_on(cloud_i, target_nb, T_nb_from_i, match_distance);
+  const PointCloud off = points_where(cloud_i, [&](std::size_t k) { return on[k] == 0; });
+  std::vector<Eigen::Isometry3d> starts;
+  for (const auto& G : contact_turns(subsample(part_points(cloud_i, on), 4 * kRegistrationPoints),
+                                     subsample(off, kRegistrationPoints), 3.0 * spacing))
+    starts.push_back(T_nb_from_i * G);
+  return starts;
+}
+
+// Scan points of each part for the joint refinement (an even subsample of each).
+PartSamples part_samples(const PointCloud& cloud, const std::vector<std::int32_t>& labels) {
+  return {subsample(part_points(cloud, labels, kBase), kRefinementPoints),
+          subsample(part_points(cloud, labels, kMoving), kRefinementPoints)};
+}
+
+// The screw family a selected joint type constrains the part poses by, if any.
+std::optional<ScrewFamily> screw_family(const std::string& type) {
+  if (type == "revolute") return ScrewFamily::revolute;
+  if (type == "helical") return ScrewFamily::helical;
+  if (type == "cylindrical") return ScrewFamily::cylindrical;
+  if (type == "prismatic") return ScrewFamily::prismatic;
+  return std::nullopt;
 }
 
 }  // namespace
@@ -438,10 +468,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         continue;
       }
       placed[i] = 1;
-      if (on_chain[nb].empty())  // the reference: the points its first link explains
-        on_chain[nb] = points_on(scans[nb].cloud, targets[i], links[i].T_target_from_source.inverse(),
-                                 match_distance);
       Eigen::Isometry3d T_nb_from_i = links[i].T_target_from_source;
+      // The link's motion explains these of nb's points.
+      const std::vector<std::uint8_t> explained_nb =
+          points_on(scans[nb].cloud, targets[i], T_nb_from_i.inverse(), match_distance);
+      if (on_chain[nb].empty()) on_chain[nb] = explained_nb;  // the reference: its first link names the parts
       const PointCloud chained = part_points(scans[nb].cloud, on_chain[nb]);
       if (chained.size() >= kMinScanPoints) {
         const PreparedTarget part(chained, target_options(1));
@@ -453,6 +484,15 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
               source, scans[i].noise, part, {T_ref_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
           if (via_reference.score > fit.score) fit = via_reference;
         }
+        // A link that leaves most of nb's chained points unexplained followed the other part:
+        // the chained part's motion is a joint step away.
+        std::size_t chained_explained = 0;
+        for (std::size_t k = 0; k < explained_nb.size(); ++k) chained_explained += explained_nb[k] & on_chain[nb][k];
+        if (2 * chained_explained < chained.size())
+          fit = best_registration(source, scans[i].noise, part,
+                                turned_link_starts(scans[i].cloud, targets[nb], links[i].T_target_from_source,
+                                                   spacing, match_distance),
+                                match_distance, fit, threads);
         T_nb_from_i = fit.T_target_from_source;
         on_chain[i] = points_on(scans[i].cloud, part, T_nb_from_i, match_distance);
       } else {
@@ -530,22 +570,15 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         for (const auto& G : first_turns) starts.push_back(G * T_ref_from_base[i]);
       }
       const PreparedTarget target(model, target_options(1));
-      const Fit fit = best_registration(moving, scans[i].noise, target, starts, match_distance);
+      const Fit fit = best_registration(moving, scans[i].noise, target, starts, match_distance, {}, threads);
       T_ref_from_moving[i] = fit.T_target_from_source;
       append_points(model, moving, T_ref_from_moving[i]);
     }
-    for (int round = 0; round < kMaxRelabelRounds; ++round) {
-      progress.report("refine", "labels and part poses, round " + std::to_string(round + 1));
-      refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
-      refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
-      ScanLabels relabelled =
-          segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
-      const double changed = changed_fraction(labels, relabelled);
-      labels = std::move(relabelled);
-      if (changed < kLabelsSettled) break;
-    }
+    // Each part's poses refined on the other scans' points of that part, labels from them.
+    progress.report("refine", "part poses and labels");
     refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
     refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
+    labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
   }
 
   // 6. the joint from the relative poses, the reference first.
@@ -563,13 +596,54 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   JointEstimate joint;
   std::vector<double> angle_deg(n, 0.0);
   if (no_joint.empty()) {
-    std::vector<RigidPose> poses;
-    for (int i : order) {
-      const Eigen::Isometry3d T_base_from_moving = T_ref_from_base[i] * T_ref_from_moving[i].inverse();
-      poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
+    auto estimate = [&] {
+      std::vector<RigidPose> poses;
+      for (int i : order) {
+        const Eigen::Isometry3d T_base_from_moving = T_ref_from_base[i] * T_ref_from_moving[i].inverse();
+        poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
+      }
+      progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
+      return estimate_joint(poses, moving_centroid);
+    };
+    joint = estimate();
+    // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses
+    // it explains (a scan whose part the tracking lost would be laundered into a wrong joint
+    // value), and labels from them; then both parts' poses refined free of the joint on every
+    // scan, for the estimate: its error bars need poses that scatter as the scans do.
+    std::vector<int> explained;  // scans, the reference first
+    for (std::size_t k = 0; k < order.size(); ++k)
+      if (!std::count(joint.outlier_poses.begin(), joint.outlier_poses.end(), static_cast<int>(k)))
+        explained.push_back(order[k]);
+    const std::optional<ScrewFamily> family = screw_family(joint.type);
+    JointRefinementOptions together;
+    together.match_distance = match_distance;
+    together.residual_scale = scale.surface_tolerance;
+    together.threads = threads;
+    if (family && explained.size() >= 3 && explained[0] == r) {
+      progress.report("constrain", "part poses of " + std::to_string(explained.size()) + " scans under the " +
+                                       joint.type + " joint");
+      std::vector<PartSamples> samples;
+      std::vector<Eigen::Isometry3d> base, moving;
+      for (int i : explained) {
+        samples.push_back(part_samples(scans[i].cloud, labels[i]));
+        base.push_back(T_ref_from_base[i]);
+        moving.push_back(T_ref_from_moving[i]);
+      }
+      const JointRefinement refined = refine_with_joint(
+          samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0}, together);
+      for (std::size_t k = 0; k < explained.size(); ++k) {
+        T_ref_from_base[explained[k]] = refined.T_ref_from_base[k];
+        T_ref_from_moving[explained[k]] = refined.T_ref_from_moving[k];
+      }
+      labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
     }
-    progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
-    joint = estimate_joint(poses, moving_centroid);
+    progress.report("refine", "part poses of " + std::to_string(n) + " scans together");
+    {
+      std::vector<PartSamples> samples;
+      for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
+      refine_parts_together(samples, r, together, &T_ref_from_base, &T_ref_from_moving);
+    }
+    joint = estimate();
     // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
     const bool translates = joint.type == "prismatic";
     const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
@@ -581,17 +655,44 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       no_joint = "no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
                  " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)";
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
-    if (no_joint.empty() && !joint.outlier_poses.empty()) {
-      std::string list;
-      for (int k : joint.outlier_poses) list += (list.empty() ? "" : ", ") + scans[order[k]].file;
-      // A joint that leaves kMaxOutlierPoseFraction of the scans out or more fits the
-      // few it keeps (a helical or cylindrical joint fits almost any 3 or 4 poses), not the object.
-      if (joint.outlier_poses.size() >= kMaxOutlierPoseFraction * poses.size()) {
-        no_joint = "no joint explains the part poses: " + std::to_string(joint.outlier_poses.size()) +
-                   " of " + std::to_string(poses.size()) + " scans are outliers to the best fit (" + list +
-                   "), the part tracking failed";
-      } else {
-        const std::string w = "the joint does not explain the part poses of " + list +
+    if (no_joint.empty()) {
+      // How far the joint's pose of each scan moves the moving part from where the tracking
+      // put it: the residual translation of its centroid and its rotation at the part's RMS
+      // radius.
+      const PointCloud moving = part_points(scans[r].cloud, labels[r], kMoving);
+      double radius2 = 0;
+      for (const auto& p : moving.points) radius2 += (p - moving_centroid).squaredNorm();
+      const double rho = std::sqrt(radius2 / std::max<std::size_t>(1, moving.size()));
+      std::vector<double> off(joint.translation_residual.size());
+      for (std::size_t k = 0; k < off.size(); ++k)
+        off[k] = std::hypot(joint.translation_residual[k], rho * joint.rotation_residual_deg[k] * M_PI / 180.0);
+      // Poses the fit leaves out as outliers but within the match distance are apart from the
+      // others by the statistics of the poses (whose spread can be far below what the surfaces
+      // resolve), not lost; beyond it the tracking lost the part in that scan. A joint that
+      // leaves kMaxOutlierPoseFraction of the scans lost fits the few it keeps (a helical or
+      // cylindrical joint fits almost any 3 or 4 poses), not the object.
+      std::string outliers, lost;
+      std::size_t lost_count = 0;
+      for (int k : joint.outlier_poses) {
+        outliers += (outliers.empty() ? "" : ", ") + scans[order[k]].file;
+        if (off[k] > match_distance) lost += (lost.empty() ? "" : ", ") + scans[order[k]].file, ++lost_count;
+      }
+      double sum2 = 0;
+      std::size_t inliers = 0;
+      for (std::size_t k = 0; k < off.size(); ++k)
+        if (!std::count(joint.outlier_poses.begin(), joint.outlier_poses.end(), static_cast<int>(k)))
+          sum2 += off[k] * off[k], ++inliers;
+      const double residual = inliers ? std::sqrt(sum2 / inliers) : 0.0;
+      if (lost_count >= kMaxOutlierPoseFraction * order.size()) {
+        no_joint = "no joint explains the part poses: the best fit (" + joint.type + ") puts the moving part of " +
+                   std::to_string(lost_count) + " of " + std::to_string(order.size()) + " scans (" + lost +
+                   ") farther than " + fmt(match_distance, 6) + " from where its tracking put it, the part tracking failed";
+      } else if (residual > kMaxJointResidualMatches * match_distance) {
+        no_joint = "no joint explains the part poses: the best fit (" + joint.type + ") moves the moving part by " +
+                   fmt(residual, 6) + " (RMS over the scans) from where its tracking put it, more than the " +
+                   fmt(match_distance, 6) + " within which points count as on one surface; the part tracking failed";
+      } else if (!outliers.empty()) {
+        const std::string w = "the joint does not explain the part poses of " + outliers +
                               " (outliers, left out of the estimate)";
         progress.warn(w);
         report.warnings.push_back(w);

@@ -27,6 +27,9 @@ struct JointEstimate {
   double rotation_noise_deg = 0;      // per-axis rotation noise seen in the residuals
   double uncertainty_axis_deg = 0, uncertainty_center = 0;  // 1-sigma
   std::vector<int> outlier_poses;     // indices of poses the joint does not explain
+  // Per pose: how far the fitted joint's pose is from the observed one, the rotation (deg) and
+  // the translation of the reference point.
+  std::vector<double> rotation_residual_deg, translation_residual;
   std::vector<std::string> warnings;
 };
 

@@ -1,0 +1,74 @@
+#pragma once
+// Joint-constrained refinement of the part poses: every scan's base pose, its joint value and
+// the joint's axis fitted together to the surfaces of both parts.
+//
+// Registered one scan at a time, a part whose surface leaves a motion free slides along it: a
+// flat door along its plane, a box seen on two faces along their common edge. Constrained by
+// the joint, the moving part's pose in scan i is the base pose followed by the joint motion,
+//   T_ref_from_moving_i = M(phi_i, d_i) T_ref_from_base_i,
+//   M(phi, d) x = R(u, phi) (x - c) + c + (d + h phi) u        (u unit axis, c a point of it),
+// so that what one part leaves free the other fixes (the door's plane fixes the box's slide
+// along its edge; the box fixes the door's slide in its plane through the hinge), and every
+// scan's joint value is fixed by the axis common to all scans.
+// Families: revolute (d = 0, h = 0), helical (d = 0, pitch h shared), cylindrical (d free,
+// h = 0), prismatic (phi = 0, c unused).
+//
+// Each round matches every scan's part points to the other scans' points of the same part
+// (leave-one-out, so that a scan's own points do not hold it where it is), then minimises
+//   sum over scans i, parts P, points p:  rho( (n_q . (T_P,i p - q))^2 )
+// (point to plane, q and n_q the nearest other-scan point of part P and its normal, rho the
+// Cauchy loss at `residual_scale`) over the base poses, joint values and axis by
+// Levenberg-Marquardt (Ceres). The reference scan fixes the gauge: its base pose is the
+// identity and its joint value zero.
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "jointscan/io/point_cloud.hpp"
+
+namespace jointscan::pipeline {
+
+enum class ScrewFamily { revolute, helical, cylindrical, prismatic };
+
+// A joint of one of the screw families, in the reference (base model) frame.
+struct ScrewJoint {
+  ScrewFamily family = ScrewFamily::revolute;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();   // unit
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // on the axis (not used by prismatic)
+  double pitch = 0;                                  // helical: translation along axis per radian
+};
+
+// One scan's points of each part (own frame, with unit normals): a subsample is enough.
+struct PartSamples {
+  PointCloud base, moving;
+};
+
+struct JointRefinementOptions {
+  double match_distance = 0;   // nearest points farther than this are no match
+  double residual_scale = 0;   // Cauchy scale of the point-to-plane residuals
+  int rounds = 15;             // match-and-solve rounds (fewer when the poses stop moving)
+  int threads = 1;
+};
+
+struct JointRefinement {
+  ScrewJoint joint;
+  std::vector<Eigen::Isometry3d> T_ref_from_base, T_ref_from_moving;
+  std::vector<double> angles_rad, displacements;  // per scan: phi_i, and d_i + h phi_i
+  int rounds = 0;
+};
+
+// Refines from the tracked poses (T_ref_from_base[reference] is the identity) and a joint
+// estimate of them: the initial joint values are those of the tracked relative motions.
+JointRefinement refine_with_joint(const std::vector<PartSamples>& parts, int reference,
+                                  const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                  const std::vector<Eigen::Isometry3d>& T_ref_from_moving,
+                                  const ScrewJoint& initial, const JointRefinementOptions& options);
+
+// The same rounds without the joint: each part's poses refined on their own (the reference's
+// poses fixed), every scan against all others at once. For an estimate of the joint from
+// poses that scatter as the scans do (the joint's error bars need that scatter). Returns the
+// number of rounds.
+int refine_parts_together(const std::vector<PartSamples>& parts, int reference,
+                          const JointRefinementOptions& options, std::vector<Eigen::Isometry3d>* T_ref_from_base,
+                          std::vector<Eigen::Isometry3d>* T_ref_from_moving);
+
+}  // namespace jointscan::pipeline

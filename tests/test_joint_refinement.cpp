@@ -1,0 +1,168 @@
+// Joint-constrained refinement of part poses against the simulator's ground truth: simulated
+// scans of the cabinet (a flat door on a box: each part alone slides along its faces), true
+// part labels, part poses and joint perturbed, refined back.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <tuple>
+
+#include "jointscan/pipeline/joint_refinement.hpp"
+#include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/simulation/articulated_object.hpp"
+#include "jointscan/simulation/scan_session.hpp"
+
+namespace {
+
+using namespace jointscan;
+using namespace jointscan::pipeline;
+
+Eigen::Isometry3d iso(const RigidPose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = p.R;
+  T.translation() = p.t;
+  return T;
+}
+
+double rotation_deg(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  return Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle() * 180.0 / M_PI;
+}
+
+// How far B moves the points of `part` (scan frame) from where A puts them: the largest.
+double displacement(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B, const PointCloud& part) {
+  double worst = 0;
+  for (const auto& p : part.points) worst = std::max(worst, (A * p - B * p).norm());
+  return worst;
+}
+
+// A random rotation by `deg` about a random axis through `c`, then a shift of length `shift`.
+Eigen::Isometry3d perturbation(double deg, double shift, const Eigen::Vector3d& c, std::mt19937& rng) {
+  std::normal_distribution<double> g;
+  const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix();
+  T.translation() = c - T.linear() * c + shift * dir;
+  return T;
+}
+
+// Simulated scans of a builtin object (repositioned between scans), each scan's true part
+// points (every other one, with normals) and true part poses; the part poses perturbed by
+// `deg` and `shift_fraction` of the object's size (the reference keeps its gauge).
+struct Session {
+  sim::ScanSession session;
+  std::vector<double> joint_values;
+  std::vector<PartSamples> parts;
+  std::vector<Eigen::Isometry3d> true_base, true_moving, start_base, start_moving;
+  double spacing = 0, noise = 0, size = 0;
+};
+
+Session make_session(const std::string& name, const std::vector<double>& deg, double perturb_deg,
+                     double shift_fraction) {
+  Session s;
+  const sim::ArticulatedObject object = sim::builtin_object(name);
+  sim::ScanPlan plan;
+  for (double d : deg) plan.joint_values.push_back(d * M_PI / 180.0);
+  s.joint_values = plan.joint_values;
+  plan.reposition = true;
+  plan.reposition_yaw_deg = 10.0;
+  plan.seed = 3;
+  sim::PinholeCamera camera;
+  camera.width = 200;
+  camera.height = 150;
+  const sim::SensorSetup setup = sim::default_sensor_setup(object, plan, camera);
+  s.session = sim::simulate_session(object, setup, plan, true, true);
+  const int n = static_cast<int>(s.session.scans.size());
+  s.parts.resize(n);
+  Eigen::AlignedBox3d box;
+  for (int i = 0; i < n; ++i) {
+    const auto& scan = s.session.scans[i];
+    const auto geometry = registration::estimate_local_geometry(scan.cloud.points);
+    s.spacing = std::max(s.spacing, registration::estimate_point_spacing(scan.cloud.points));
+    s.noise = std::max(s.noise, geometry.noise_sigma);
+    for (std::size_t k = 0; k < scan.cloud.size(); ++k) {
+      if (i == 0) box.extend(scan.cloud.points[k]);
+      const int label = scan.cloud.labels[k];
+      if ((label != 0 && label != 1) || k % 2) continue;  // every other point, as the pipeline subsamples
+      PointCloud& part = label == 0 ? s.parts[i].base : s.parts[i].moving;
+      part.points.push_back(scan.cloud.points[k]);
+      part.normals.push_back(geometry.normals[k]);
+    }
+    s.true_base.push_back(iso(s.session.scans[0].pose_base) * iso(scan.pose_base).inverse());
+    s.true_moving.push_back(iso(s.session.scans[0].pose_moving) * iso(scan.pose_moving).inverse());
+  }
+  s.size = box.diagonal().norm();
+  std::mt19937 rng(11);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d c = s.true_base[i] * s.parts[i].base.points[s.parts[i].base.size() / 2];
+    s.start_base.push_back(i == 0 ? s.true_base[i]
+                                  : perturbation(perturb_deg, shift_fraction * s.size, c, rng) * s.true_base[i]);
+    s.start_moving.push_back(i == 0 ? s.true_moving[i]
+                                    : perturbation(perturb_deg, shift_fraction * s.size, c, rng) * s.true_moving[i]);
+  }
+  return s;
+}
+
+JointRefinementOptions options_for(const Session& s) {
+  JointRefinementOptions options;
+  options.match_distance = 2.0 * s.spacing + 4.0 * s.noise;  // as the pipeline's
+  options.residual_scale = std::max(4.0 * s.noise, 0.5 * s.spacing);
+  options.threads = 2;
+  return options;
+}
+
+// Tracking errors of 1 deg and 2% of the object's size, the hinge 2 deg and 3% off: the door
+// alone slides in its plane, the box alone along its edges; under the joint neither can.
+TEST(JointRefinement, CabinetPosesAndHingeRecoveredFromPerturbedTracking) {
+  const Session s = make_session("cabinet", {0.0, 20.0, 40.0, 60.0, 80.0}, 1.0, 0.02);
+  const int n = static_cast<int>(s.parts.size());
+  const auto& session = s.session;
+  const double size = s.size;
+  ScrewJoint start;
+  start.family = ScrewFamily::revolute;
+  start.axis = Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d::UnitX()) * session.axis_dir_ref;
+  start.point = session.axis_point_ref + 0.03 * size * session.axis_dir_ref.unitOrthogonal();
+
+  const JointRefinement refined = refine_with_joint(s.parts, 0, s.start_base, s.start_moving, start, options_for(s));
+
+  ASSERT_EQ(refined.T_ref_from_base.size(), static_cast<std::size_t>(n));
+  const double axis_error_deg =
+      std::acos(std::min(1.0, std::abs(refined.joint.axis.dot(session.axis_dir_ref)))) * 180.0 / M_PI;
+  const Eigen::Vector3d offset = refined.joint.point - session.axis_point_ref;
+  const double line_distance = (offset - offset.dot(session.axis_dir_ref) * session.axis_dir_ref).norm();
+  EXPECT_LT(axis_error_deg, 0.3);
+  EXPECT_LT(line_distance, 0.003 * size);
+  for (int i = 1; i < n; ++i) {
+    EXPECT_LT(rotation_deg(refined.T_ref_from_base[i], s.true_base[i]), 0.3) << "scan " << i;
+    EXPECT_LT(rotation_deg(refined.T_ref_from_moving[i], s.true_moving[i]), 0.3) << "scan " << i;
+    EXPECT_LT(displacement(refined.T_ref_from_base[i], s.true_base[i], s.parts[i].base), 0.004 * size) << "scan " << i;
+    EXPECT_LT(displacement(refined.T_ref_from_moving[i], s.true_moving[i], s.parts[i].moving), 0.004 * size)
+        << "scan " << i;
+    // The joint value is the true door angle relative to the reference, up to the axis sign.
+    EXPECT_NEAR(std::abs(refined.angles_rad[i]), s.joint_values[i], 0.3 * M_PI / 180.0) << "scan " << i;
+  }
+}
+
+// Without the joint each part is refined on its own, every scan against all the others: the
+// pliers' plates come back from 0.5 deg and 1% of the size (1.8 mm) to within 0.3% everywhere
+// on them, the reference's poses staying put. (A plate's turn about its normal is fixed by its
+// outline alone: on these small scans it comes back only part of the way, hence 0.45 deg.)
+TEST(JointRefinement, PartsTogetherRecoverThePliersPlatePoses) {
+  const Session s = make_session("pliers", {0.0, 10.0, 20.0, 30.0}, 0.5, 0.01);
+  std::vector<Eigen::Isometry3d> base = s.start_base, moving = s.start_moving;
+  const int rounds = refine_parts_together(s.parts, 0, options_for(s), &base, &moving);
+  EXPECT_GT(rounds, 0);
+  EXPECT_TRUE(base[0].isApprox(s.true_base[0], 1e-12));
+  EXPECT_TRUE(moving[0].isApprox(s.true_moving[0], 1e-12));
+  for (std::size_t i = 1; i < s.parts.size(); ++i) {
+    for (const auto& [refined, truth, start, part] :
+         {std::tuple{base[i], s.true_base[i], s.start_base[i], &s.parts[i].base},
+          std::tuple{moving[i], s.true_moving[i], s.start_moving[i], &s.parts[i].moving}}) {
+      EXPECT_LT(displacement(refined, truth, *part), 0.003 * s.size) << "scan " << i;
+      EXPECT_LT(displacement(refined, truth, *part), displacement(start, truth, *part) / 3) << "scan " << i;
+      EXPECT_LT(rotation_deg(refined, truth), 0.45) << "scan " << i;
+    }
+  }
+}
+
+}  // namespace
