@@ -105,17 +105,16 @@ TEST_F(ProcessPliers, AxisWithinThePaperHardCaseTolerance) {
 // points with a true part label (0, 1) that the pipeline labels as that part. Parts are matched
 // by majority (SPEC's base is the part the scans agree on most, which need not be the
 // simulator's base); swapping the parts turns every joint angle around.
-TEST_F(ProcessPliers, MatchesTheGroundTruth) {
-  ASSERT_EQ(result_->exit_code, 0) << result_->err;
-  const json truth = read_json(fs::path(scans_) / "ground_truth.json");
-  const json report = read_json(fs::path(out_) / "report.json");
+void expect_ground_truth(const std::string& scans, const std::string& out) {
+  const json truth = read_json(fs::path(scans) / "ground_truth.json");
+  const json report = read_json(fs::path(out) / "report.json");
   // Labels: counts[true][estimated] over every scan.
   std::size_t counts[2][3] = {};
   Eigen::AlignedBox3d box;
   for (const auto& s : truth["scans"]) {
     const std::string file = s["file"];
-    const auto input = jointscan::read_ply((fs::path(scans_) / file).string());
-    const auto labelled = jointscan::read_ply((fs::path(out_) / "labels" / file).string());
+    const auto input = jointscan::read_ply((fs::path(scans) / file).string());
+    const auto labelled = jointscan::read_ply((fs::path(out) / "labels" / file).string());
     ASSERT_EQ(labelled.labels.size(), input.labels.size()) << file;
     for (std::size_t k = 0; k < input.labels.size(); ++k) {
       const int t = input.labels[k], e = labelled.labels[k];
@@ -130,9 +129,10 @@ TEST_F(ProcessPliers, MatchesTheGroundTruth) {
   for (const auto& row : counts)
     for (std::size_t c : row) total += c;
   const double label_accuracy = static_cast<double>(right) / total;
-  // Issue 6's figure (97.5% reached; what is left is mostly the rivet, which turns about its
-  // own axis and touches only the moving half's boss: no motion or geometry assigns it).
-  EXPECT_GE(label_accuracy, 0.97);
+  // Issue 6's figure (pliers 97.7%: what is left is mostly the rivet, which turns about its own
+  // axis and touches only the moving half's boss, so no motion or geometry assigns it; cabinet
+  // 98.1%).
+  EXPECT_GE(label_accuracy, 0.97) << scans;
 
   const Eigen::Vector3d axis = vec(report["joint"]["axis"]).normalized();
   const Eigen::Vector3d true_axis = vec(truth["axis_dir"]).normalized();
@@ -148,6 +148,22 @@ TEST_F(ProcessPliers, MatchesTheGroundTruth) {
     ASSERT_TRUE(estimated.count(s["file"])) << s["file"];
     EXPECT_NEAR(sign * estimated[s["file"]], s["joint_angle_deg"].get<double>(), 0.5) << s["file"];
   }
+}
+
+TEST_F(ProcessPliers, MatchesTheGroundTruth) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->err;
+  expect_ground_truth(scans_, out_);
+}
+
+// testdata/cabinet: a flat door on a box, 90 deg in 18 deg steps, object moved between scans.
+// Registered alone the door slides along its plane and the box along its edges; the joint
+// refinement holds each by the other.
+TEST(ProcessCabinet, MatchesTheGroundTruth) {
+  TempDir dir("process_cabinet");
+  const std::string scans = jointscan::test::testdata("cabinet"), out = (dir.path() / "out").string();
+  const auto result = run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  expect_ground_truth(scans, out);
 }
 
 TEST(ProcessBadInput, EmptyFolder) {
