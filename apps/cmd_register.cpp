@@ -8,8 +8,12 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -69,7 +73,9 @@ Eigen::Isometry3d read_transform(const std::string& path) {
 
 PointCloud read_scan(const std::string& path) {
   PlyReadStats stats;
-  PointCloud cloud = read_ply(path, &stats);
+  PlyReadOptions points_only;  // faces and range grids play no part in the alignment
+  points_only.vertices_only = true;
+  PointCloud cloud = read_ply(path, &stats, points_only);
   if (stats.dropped_nonfinite > 0)
     std::cerr << "jointscan register: warning: " << path << ": dropped "
               << stats.dropped_nonfinite << " NaN/inf points\n";
@@ -94,9 +100,22 @@ constexpr int kIterationPoints = 2000;
 // bunny pairs converges in 10-25).
 constexpr int kScreeningIterations = 30;
 
+// Keeps freed buffers in one heap for reuse (the source's k-d tree, freed after its noise
+// estimate, becomes the ICP's normals and residuals) instead of unmapping them and having
+// later ones faulted in page by page: a first touch costs ~15 us a page on our 2-core
+// virtual machine, ~4 ms a megabyte. 260 fewer page faults and ~6 ms less CPU a bunny pair.
+void keep_freed_memory_for_reuse() {
+#ifdef __GLIBC__
+  mallopt(M_ARENA_MAX, 1);  // both threads allocate from (and free to) the same heap
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
+}
+
 }  // namespace
 
 int run_register(int argc, char** argv) {
+  keep_freed_memory_for_reuse();
   std::string source_path, target_path, init_path, coarse = "auto", kernel = "cauchy",
                                                    metric = "plane";
   bool json = false;
@@ -167,13 +186,13 @@ int run_register(int argc, char** argv) {
   std::thread source_side;
   if (options.threads > 1) source_side = std::thread(prepare_source);
   else prepare_source();
-  PointCloud target_cloud;
   std::unique_ptr<registration::PreparedTarget> prepared;
   try {
-    target_cloud = read_scan(target_path);
+    PointCloud target_cloud = read_scan(target_path);
     registration::TargetOptions target_options;
     target_options.threads = 1;
-    prepared = std::make_unique<registration::PreparedTarget>(target_cloud, target_options);
+    prepared = std::make_unique<registration::PreparedTarget>(std::move(target_cloud),
+                                                              target_options);
   } catch (...) {
     target_error = std::current_exception();
   }
@@ -197,6 +216,8 @@ int run_register(int argc, char** argv) {
   auto add_global = [&] {
     registration::GlobalAlignmentOptions global_options;
     global_options.threads = options.threads;
+    PointCloud target_cloud;  // the prepared target took over the points read
+    target_cloud.points = target.points();
     const auto global = registration::align_globally(source, target_cloud, global_options);
     if (!global.found)
       std::cerr << "jointscan register: warning: the global alignment found no pose\n";
@@ -228,7 +249,7 @@ int run_register(int argc, char** argv) {
       std::max_element(results.begin(), results.end(),
                        [&](const auto& a, const auto& b) { return on_target(a) < on_target(b); }) -
       results.begin());
-  RegistrationResult result = results[best];
+  RegistrationResult result = std::move(results[best]);
   if (screened[best] && !result.converged && screening.max_iterations < options.max_iterations) {
     registration::RegistrationOptions rest = options;
     rest.max_iterations = options.max_iterations - result.iterations;

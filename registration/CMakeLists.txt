@@ -1,7 +1,9 @@
 # Rigid alignment of scans: robust M-estimator ICP and global pre-alignment (FPFH + RANSAC),
-# both on FLANN k-d trees and std::thread blocks. No PCL: its shared libraries (pcl_features
-# alone carries > 100k symbol relocations) would cost every `jointscan` start ~50 ms.
+# on our own 3-D k-d tree (FLANN only matches the 33-D features) and std::thread blocks. No
+# PCL: its shared libraries (pcl_features alone carries > 100k symbol relocations) would cost
+# every `jointscan` start ~50 ms.
 add_library(jointscan_registration
+  src/kd_tree.cpp
   src/robust_kernel.cpp
   src/local_geometry.cpp
   src/prepared_target.cpp

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "jointscan/errors.hpp"
 #include "jointscan/io/ply.hpp"
@@ -95,6 +98,68 @@ TEST(Ply, AsciiWithUnknownLinesElementsPropertiesAndPolygons) {
   ASSERT_EQ(c.faces.size(), 2u);
   EXPECT_EQ(c.faces[0], Eigen::Vector3i(0, 1, 2));
   EXPECT_EQ(c.faces[1], Eigen::Vector3i(0, 2, 3));
+}
+
+// ASCII numbers read exactly as strtod reads them (correctly rounded), whatever their form:
+// plain decimals (a scanner's usual output), long mantissas, exponents, signs, zeros.
+TEST(Ply, AsciiNumbersAreCorrectlyRounded) {
+  const std::vector<std::string> tokens = {
+      "-0.0045", "0.0343579", "0.07184010", "-0.005", "3", "-0", "0.0", "5.", ".25", "-.5",
+      "123456.789012", "0.1", "0.3", "2.2250738585072014", "9007199254740991",
+      "9007199254740993", "0.12345678901234567890", "1e-5", "-1.5E+3", "1234567890123456789",
+      "0.000000000000000000001", "0.0000000000000000000000001", "+7.25", "4503599627370497.5"};
+  std::string body;
+  for (std::size_t i = 0; i < tokens.size(); ++i) body += tokens[i] + (i % 3 == 2 ? "\n" : " ");
+  const std::size_t n = tokens.size() / 3;
+  test::TempDir dir("ply_numbers");
+  const std::string path = dir.file("n.ply");
+  write_text(path, "ply\nformat ascii 1.0\nelement vertex " + std::to_string(n) +
+                       "\nproperty double x\nproperty double y\nproperty double z\nend_header\n" +
+                       body);
+  const PointCloud c = read_ply(path);
+  ASSERT_EQ(c.size(), n);
+  for (std::size_t i = 0; i < 3 * n; ++i) {
+    const double expected = std::strtod(tokens[i].c_str(), nullptr);
+    EXPECT_EQ(c.points[i / 3][i % 3], expected) << tokens[i];
+    EXPECT_EQ(std::signbit(c.points[i / 3][i % 3]), std::signbit(expected)) << tokens[i];
+  }
+}
+
+// vertices_only: the points (and their per-vertex attributes) as in a full read; faces and
+// grid neither read nor checked, even when they are malformed or truncated.
+TEST(Ply, VerticesOnlySkipsWhatFollowsTheVertices) {
+  test::TempDir dir("ply_vertices_only");
+  const std::string header =
+      "ply\nformat ascii 1.0\nobj_info num_cols 2\nobj_info num_rows 1\n"
+      "element camera 1\nproperty list uchar float extra\n"
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float confidence\n"
+      "element face 1\nproperty list uchar int vertex_indices\n"
+      "element range_grid 2\nproperty list uchar int vertex_indices\nend_header\n"
+      "2 0.5 0.25\n0 0 0 1\n1 0 0 0.5\n0 1 -2.25 0\n";
+  const std::string good = dir.file("good.ply"), bad = dir.file("bad.ply");
+  write_text(good, header + "3 0 1 2\n1 2\n0\n");
+  write_text(bad, header + "3 0 1 7\n1 x");  // a face beyond the vertices, a broken grid
+  PlyReadOptions options;
+  options.vertices_only = true;
+  const PointCloud full = read_ply(good);
+  ASSERT_EQ(full.faces.size(), 1u);
+  ASSERT_EQ(full.grid.size(), 2u);
+  EXPECT_THROW(read_ply(bad), InputError);
+  for (const std::string& path : {good, bad}) {
+    const PointCloud c = read_ply(path, nullptr, options);
+    EXPECT_EQ(c.points, full.points);
+    EXPECT_EQ(c.confidence, full.confidence);
+    EXPECT_TRUE(c.faces.empty());
+    EXPECT_TRUE(c.grid.empty());
+    EXPECT_FALSE(c.has_grid());
+  }
+  // What comes before the vertices is still checked.
+  const std::string early = dir.file("early.ply");
+  write_text(early, "ply\nformat ascii 1.0\nelement camera 1\nproperty float a\n"
+                    "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                    "end_header\nq 0 0 0\n");
+  EXPECT_THROW(read_ply(early, nullptr, options), InputError);
 }
 
 // Big-endian bytes written by hand (independent of our writer): 1.5f = 3F C0 00 00.

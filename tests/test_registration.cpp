@@ -173,6 +173,67 @@ TEST(PreparedTarget, NearestWithinIsTheNearestInsideTheRadius) {
   EXPECT_LT(inside, static_cast<int>(queries.size()) - 100);
 }
 
+// The k-d tree on clouds that defeat naive splitting (a flat grid: one axis of zero extent;
+// a line; 200 copies of one point; scattered points) finds the exact nearest neighbour,
+// bounded or not.
+TEST(PreparedTarget, SearchesAreExactOnDegenerateClouds) {
+  PointCloud target;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) target.points.emplace_back(0.01 * i, 0.01 * j, 0.0);
+  for (int i = 0; i < 300; ++i) target.points.emplace_back(0.2, 0.2, 0.001 * i);
+  for (int i = 0; i < 200; ++i) target.points.emplace_back(0.1, 0.3, 0.05);
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-0.2, 0.6);
+  for (int i = 0; i < 100; ++i) target.points.emplace_back(u(rng), u(rng), u(rng));
+  const PreparedTarget prepared(target);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < 1500; ++i) queries.emplace_back(u(rng), u(rng), 0.5 * u(rng));
+  queries.insert(queries.end(), target.points.begin(), target.points.begin() + 300);
+  std::vector<int> all, near;
+  std::vector<double> d2_all, d2_near;
+  prepared.nearest(queries, &all, &d2_all, 2);
+  const double radius = 0.02;
+  prepared.nearest_within(queries, radius, &near, &d2_near, 2);
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const Eigen::Vector3f q = queries[i].cast<float>();  // the tree works in float
+    float best = std::numeric_limits<float>::infinity();
+    for (const auto& p : target.points) best = std::min(best, (p.cast<float>() - q).squaredNorm());
+    EXPECT_NEAR(d2_all[i], best, 1e-7);
+    ASSERT_GE(all[i], 0);
+    EXPECT_NEAR((target.points[all[i]].cast<float>() - q).squaredNorm(), best, 1e-7);
+    if (best < radius * radius * 0.999) {
+      EXPECT_NEAR(d2_near[i], best, 1e-7);
+    } else if (best > radius * radius * 1.001) {
+      EXPECT_EQ(near[i], -1);
+    }
+  }
+}
+
+// PCA normals are those of each point's 12 nearest neighbours, found here by brute force.
+TEST(LocalGeometry, NormalsAreThoseOfTheTwelveNearestPoints) {
+  const PointCloud cloud = height_field(1500, 1.0, 0.01, 17);
+  const Eigen::Vector3d viewpoint(0, 0, 5);
+  const LocalGeometry g = estimate_local_geometry(cloud.points, 12, viewpoint, 2);
+  ASSERT_EQ(g.normals.size(), cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); i += 7) {
+    std::vector<std::pair<double, int>> by_distance;
+    for (std::size_t j = 0; j < cloud.size(); ++j)
+      by_distance.emplace_back((cloud.points[j] - cloud.points[i]).squaredNorm(), static_cast<int>(j));
+    std::partial_sort(by_distance.begin(), by_distance.begin() + 12, by_distance.end());
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 12; ++k) mean += cloud.points[by_distance[k].second] / 12.0;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int k = 0; k < 12; ++k) {
+      const Eigen::Vector3d d = cloud.points[by_distance[k].second] - mean;
+      cov += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    Eigen::Vector3d n = eig.eigenvectors().col(0);
+    if (n.dot(viewpoint - cloud.points[i]) < 0) n = -n;
+    EXPECT_LT((g.normals[i] - n).norm(), 1e-6) << "point " << i;
+  }
+}
+
 // Normals fitted on demand, from several threads at once, equal those of the whole-cloud
 // estimate (estimate_local_geometry with the same k and viewpoint).
 TEST(PreparedTarget, SurfacesOnDemandEqualTheWholeCloudGeometry) {

@@ -253,6 +253,7 @@ class AsciiInput {
         return true;
       }
     }
+    if (plain_decimal(v)) return true;
     const auto [ptr, ec] = std::from_chars(p_, end_, *v);
     if ((ec != std::errc() && ec != std::errc::result_out_of_range) ||
         (ptr < end_ && !is_space(*ptr))) {
@@ -284,6 +285,38 @@ class AsciiInput {
 
  private:
   static bool is_space(char c) { return c == ' ' || c == '\n' || c == '\r' || c == '\t'; }
+  // A token [-]digits[.digits] (a scanner's usual output) whose digits, read as one integer
+  // m, stay below 2^53, with at most 22 after the point: its value m / 10^f is then exactly
+  // the correctly rounded double that from_chars gives, since m and 10^f are both exact
+  // doubles and one IEEE division rounds correctly (Clinger 1990). Several times faster
+  // than from_chars; anything else (exponents, long mantissas) is left to it, with nothing
+  // consumed.
+  bool plain_decimal(double* v) {
+    static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                        1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                        1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    const char* d = p_;
+    const bool negative = d < end_ && *d == '-';
+    if (negative) ++d;
+    std::uint64_t m = 0;  // wraps past 19 digits, which are then rejected below
+    const char* whole = d;
+    for (; d < end_ && static_cast<unsigned>(*d - '0') < 10; ++d) m = 10 * m + (*d - '0');
+    const long whole_digits = d - whole;
+    long fraction = 0;
+    if (d < end_ && *d == '.') {
+      const char* after_point = ++d;
+      for (; d < end_ && static_cast<unsigned>(*d - '0') < 10; ++d) m = 10 * m + (*d - '0');
+      fraction = d - after_point;
+    }
+    const long digits = whole_digits + fraction;
+    if (digits == 0 || digits > 19 || (d < end_ && !is_space(*d)) ||
+        m >= (std::uint64_t{1} << 53) || fraction > 22)
+      return false;
+    const double x = static_cast<double>(m) / kPow10[fraction];
+    *v = negative ? -x : x;
+    p_ = d;
+    return true;
+  }
   // The plain decimal digits from `from` on (at most 18, so that they fit): their value, and
   // where they end (`from` when there are none).
   const char* scan_digits(const char* from, std::uint64_t* value) const {
@@ -302,7 +335,8 @@ class AsciiInput {
 template <typename Input>
 class BodyReader {
  public:
-  BodyReader(const std::string& path, const Header& h, Input in) : path_(path), h_(h), in_(in) {}
+  BodyReader(const std::string& path, const Header& h, Input in, const PlyReadOptions& options)
+      : path_(path), h_(h), in_(in), options_(options) {}
 
   PointCloud read() {
     PointCloud cloud;
@@ -311,6 +345,7 @@ class BodyReader {
     for (const Element& e : h_.elements) {
       if (e.name == "vertex") {
         read_vertices(e, &cloud);
+        if (options_.vertices_only) return cloud;
         vertex_count = e.count;
         have_vertices = true;
       } else if (e.name == "face") {
@@ -614,6 +649,7 @@ class BodyReader {
   const std::string& path_;
   const Header& h_;
   Input in_;
+  PlyReadOptions options_;
 };
 
 // Removes NaN/inf vertices, keeping faces and grid consistent. Returns how many went.
@@ -721,16 +757,16 @@ class Writer {
 
 }  // namespace
 
-PointCloud read_ply(const std::string& path, PlyReadStats* stats) {
+PointCloud read_ply(const std::string& path, PlyReadStats* stats, const PlyReadOptions& options) {
   const MappedFile file(path);
   const std::string_view buf = file.text();
   const Header h = parse_header(path, buf);
   PointCloud cloud;
   if (h.format == Format::ascii)
-    cloud = BodyReader<AsciiInput>(path, h, AsciiInput(buf, h.data_offset)).read();
+    cloud = BodyReader<AsciiInput>(path, h, AsciiInput(buf, h.data_offset), options).read();
   else
-    cloud = BodyReader<BinaryInput>(path, h,
-                                    BinaryInput(buf, h.data_offset, h.format == Format::binary_be))
+    cloud = BodyReader<BinaryInput>(
+                path, h, BinaryInput(buf, h.data_offset, h.format == Format::binary_be), options)
                 .read();
   PlyReadStats s;
   s.vertices_in_file = cloud.points.size();

@@ -40,8 +40,6 @@ class PlaneFitter {
   const KdTree& tree_;
   int k_;
   Eigen::Vector3d viewpoint_;
-  flann::KNNSimpleResultSet<float> result_;
-  std::vector<std::size_t> found_;
   std::vector<int> index_;
   std::vector<float> d2_;
 };

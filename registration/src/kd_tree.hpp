@@ -1,13 +1,19 @@
 #pragma once
 // Exact nearest-neighbour searches over a fixed 3-D point set (k nearest, the nearest within a
-// radius, all within a radius): a FLANN single k-d tree (float coordinates, leaf size 10),
-// queried in parallel blocks or one query at a time. Private to registration.
-#include <flann/flann.hpp>
-
+// radius, all within a radius): a k-d tree over float coordinates, queried in parallel blocks
+// or one query at a time. Private to registration.
+//
+// Built by splitting each node's points at the middle of their extent along the widest axis
+// of its cell (leaves of at most 10 points, stored contiguously in tree order); searched
+// depth-first, nearer child first, pruning a subtree when the squared distance from the query
+// to its cell, maintained incrementally one coordinate at a time (Arya & Mount 1993), exceeds
+// the current k-th best. Distances are squared Euclidean in float, as with FLANN's
+// L2_Simple<float>, which this replaces: the same exact searches (ties aside), with a third
+// fewer instructions to build the tree and less memory to fill (`register` builds two).
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <limits>
-#include <memory>
 #include <vector>
 
 #include "parallel.hpp"
@@ -16,12 +22,8 @@ namespace jointscan::registration {
 
 class KdTree {
  public:
-  explicit KdTree(const std::vector<Eigen::Vector3d>& points) : data_(to_floats(points)) {
-    index_ = std::make_unique<Index>(flann::Matrix<float>(data_.data(), points.size(), 3),
-                                     flann::KDTreeSingleIndexParams(10));
-    index_->buildIndex();
-  }
-  std::size_t size() const { return data_.size() / 3; }
+  explicit KdTree(const std::vector<Eigen::Vector3d>& points);
+  std::size_t size() const { return entries_.size(); }
 
   // For each query its `k` nearest points (k <= size()), nearest first: indices and squared
   // distances, row-major [query][neighbour].
@@ -30,26 +32,14 @@ class KdTree {
     index->resize(queries.size() * k);
     squared_distance->resize(queries.size() * k);
     parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-      flann::KNNSimpleResultSet<float> result(k);
-      std::vector<std::size_t> found(k);
       for (int i = begin; i < end; ++i)
-        knn(queries[i], &result, found.data(), index->data() + k * i,
-            squared_distance->data() + k * i);
+        knn(queries[i], k, index->data() + k * i, squared_distance->data() + k * i);
     });
   }
 
-  // The k = result->capacity() nearest points of one query, nearest first, into index[0..k)
-  // and squared_distance[0..k), with caller-owned buffers (found: k entries) reused across
-  // queries.
-  void knn(const Eigen::Vector3d& query, flann::KNNSimpleResultSet<float>* result,
-           std::size_t* found, int* index, float* squared_distance) const {
-    const std::array<float, 3> q = to_float3(query);
-    result->clear();
-    index_->findNeighbors(*result, q.data(), exact_);
-    const std::size_t k = result->size();
-    result->copy(found, squared_distance, k, true);
-    for (std::size_t j = 0; j < k; ++j) index[j] = static_cast<int>(found[j]);
-  }
+  // The k nearest points of one query (k <= size()), nearest first, into index[0..k) and
+  // squared_distance[0..k) (caller-owned, reused across queries).
+  void knn(const Eigen::Vector3d& query, int k, int* index, float* squared_distance) const;
 
   // For each query its nearest point within `radius`: index -1 and squared distance +inf where
   // there is none. The search is pruned at the radius, so a query far from every point costs
@@ -57,62 +47,39 @@ class KdTree {
   // leaves: ~20x slower for the off-overlap points of a partial scan).
   void nearest_within(const std::vector<Eigen::Vector3d>& queries, double radius,
                       std::vector<int>* index, std::vector<float>* squared_distance,
-                      int threads) const {
-    index->resize(queries.size());
-    squared_distance->resize(queries.size());
-    const float r2 = static_cast<float>(radius * radius);  // FLANN's L2 radius is squared
-    parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-      flann::KNNRadiusResultSet<float> result(r2, 1);
-      for (int i = begin; i < end; ++i) {
-        const std::array<float, 3> q = to_float3(queries[i]);
-        result.clear();
-        index_->findNeighbors(result, q.data(), exact_);
-        std::size_t found = 0;
-        float d2 = std::numeric_limits<float>::infinity();
-        if (result.size() > 0) result.copy(&found, &d2, 1, false);
-        (*index)[i] = result.size() > 0 ? static_cast<int>(found) : -1;
-        (*squared_distance)[i] = d2;
-      }
-    });
-  }
+                      int threads) const;
 
-  // For each query the indices of all points within `radius` (unordered).
+  // For each query the indices of all points within `radius`, in increasing order.
   void within_radius(const std::vector<Eigen::Vector3d>& queries, double radius,
-                     std::vector<std::vector<int>>* index, int threads) const {
-    index->assign(queries.size(), {});
-    const float r2 = static_cast<float>(radius * radius);
-    parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-      flann::RadiusResultSet<float> result(r2);
-      std::vector<std::size_t> found;
-      std::vector<float> d2;
-      for (int i = begin; i < end; ++i) {
-        const std::array<float, 3> q = to_float3(queries[i]);
-        result.clear();
-        index_->findNeighbors(result, q.data(), exact_);
-        found.resize(result.size());
-        d2.resize(result.size());
-        if (!found.empty()) result.copy(found.data(), d2.data(), found.size(), false);
-        (*index)[i].assign(found.begin(), found.end());
-      }
-    });
-  }
+                     std::vector<std::vector<int>>* index, int threads) const;
 
  private:
-  static std::array<float, 3> to_float3(const Eigen::Vector3d& p) {
-    return {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
-  }
-  static std::vector<float> to_floats(const std::vector<Eigen::Vector3d>& points) {
-    std::vector<float> q(3 * points.size());
-    for (std::size_t i = 0; i < points.size(); ++i)
-      for (int c = 0; c < 3; ++c) q[3 * i + c] = static_cast<float>(points[i][c]);
-    return q;
-  }
-  // The index itself (not flann::Index) for findNeighbors with our own result sets: one query
-  // at a time, no per-call buffers.
-  using Index = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
-  std::vector<float> data_;
-  std::unique_ptr<Index> index_;
-  const flann::SearchParams exact_{flann::FLANN_CHECKS_UNLIMITED, 0.0f, true};
+  using Point = std::array<float, 3>;
+  // A node's children are nodes_[n + 1] (low side) and nodes_[high] (high side); a leaf
+  // (high == 0) holds entries_[begin, end). low_max / high_min: the largest coordinate
+  // `axis` on the low side and the smallest on the high side (the gap between the cells).
+  struct Node {
+    std::int32_t begin, end, high;
+    std::int32_t axis;
+    float low_max, high_min;
+  };
+  // Gathers candidates: add(d2, point) for each point of a visited leaf closer than
+  // bound() (a squared distance that only shrinks), which prunes the search.
+  template <typename Results>
+  void search(const Point& q, Results& results) const;
+  template <typename Results>
+  void search_node(int n, const Point& q, float cell_d2, Point& offsets, Results& results) const;
+  // Appends the subtree of entries_[begin, end) (reordered in place), which lie in the box
+  // [lo, hi]; returns its node.
+  int build(int begin, int end, Point lo, Point hi);
+
+  struct Entry {
+    Point p;
+    std::int32_t index;  // in the input
+  };
+  std::vector<Entry> entries_;  // in tree order
+  std::vector<Node> nodes_;
+  Point lo_{}, hi_{};  // bounding box of all points
 };
 
 }  // namespace jointscan::registration

@@ -102,11 +102,10 @@ void fit_planes(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
 
 PlaneFitter::PlaneFitter(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
                          const Eigen::Vector3d& viewpoint)
-    : points_(points), tree_(tree), k_(k), viewpoint_(viewpoint), result_(k), found_(k),
-      index_(k), d2_(k) {}
+    : points_(points), tree_(tree), k_(k), viewpoint_(viewpoint), index_(k), d2_(k) {}
 
 PlaneFit PlaneFitter::fit(const Eigen::Vector3d& query) {
-  tree_.knn(query, &result_, found_.data(), index_.data(), d2_.data());
+  tree_.knn(query, k_, index_.data(), d2_.data());
   const PrincipalAxes axes = principal_axes(points_, index_.data(), k_);
   PlaneFit f;
   f.normal = axes.frame.col(0);
@@ -136,14 +135,12 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
   const std::vector<Eigen::Vector3d> queries = every_nth(points, max_samples);
   std::vector<double> rms(queries.size());
   parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
-    flann::KNNSimpleResultSet<float> result(k);
-    std::vector<std::size_t> found(k);
     std::vector<int> index(k);
     std::vector<float> d2(k);
     std::vector<Eigen::Vector3d> local(k);
     std::vector<Eigen::Matrix<double, 6, 1>> rows(k);
     for (int i = begin; i < end; ++i) {
-      tree.knn(queries[i], &result, found.data(), index.data(), d2.data());
+      tree.knn(queries[i], k, index.data(), d2.data());
       const PrincipalAxes axes = principal_axes(points, index.data(), k);
       for (int j = 0; j < k; ++j) local[j] = points[index[j]] - axes.mean;
       const Eigen::Matrix3d& frame = axes.frame;  // column 0: the normal
@@ -156,7 +153,10 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
         const Eigen::Vector3d l = frame.transpose() * local[j];
         const double u = l[1] * scale, v = l[2] * scale;
         rows[j] << 1, u, v, u * u, u * v, v * v;
-        A.selfadjointView<Eigen::Upper>().rankUpdate(rows[j]);
+        // A += r r^T on the upper triangle (Eigen's rankUpdate computes the same products,
+        // at several times the cost for one 6-vector).
+        for (int c = 0; c < 6; ++c)
+          for (int r = 0; r <= c; ++r) A(r, c) += rows[j][r] * rows[j][c];
         b += l[0] * rows[j];
       }
       A = A.selfadjointView<Eigen::Upper>();

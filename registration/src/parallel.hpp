@@ -11,7 +11,8 @@ namespace jointscan::registration {
 
 // Items below which a range stays on one thread: a fresh thread costs tens of microseconds,
 // and on a loaded machine every join waits for a thread that may not be running. An ICP
-// iteration over 2000 points (well under a millisecond) runs on the calling thread.
+// iteration over 2000 points (1-3 ms: measured on a 2-core machine shared with a compile,
+// splitting it doubled the ICP's time) runs on the calling thread.
 constexpr int kMinBlock = 4096;
 
 template <typename Fn>

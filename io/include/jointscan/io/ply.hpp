@@ -26,11 +26,20 @@ struct PlyReadStats {
   std::size_t dropped_nonfinite = 0;  // NaN/inf vertices removed (faces and grid remapped)
 };
 
+struct PlyReadOptions {
+  // Only the vertex element: faces, the range grid and everything after the vertex element
+  // are neither read nor checked (for a caller that needs the points alone; a Stanford scan's
+  // ASCII range grid is half of its file). Elements before the vertex element are still
+  // scanned, as in ASCII only their data says where they end.
+  bool vertices_only = false;
+};
+
 // Reads vertices (x, y, z as float or double; optional nx ny nz, red green blue,
 // confidence, label), faces (triangles; polygons are fanned) and an optional `range_grid`.
 // Unknown header lines and unknown elements are skipped. Throws InputError naming `path`
 // and the problem for a missing, truncated or malformed file.
-PointCloud read_ply(const std::string& path, PlyReadStats* stats = nullptr);
+PointCloud read_ply(const std::string& path, PlyReadStats* stats = nullptr,
+                    const PlyReadOptions& options = {});
 
 // Writes every non-empty attribute of `cloud`, completely or not at all (temporary + rename).
 // x, y, z are written as double (lossless); normals and confidence as float.

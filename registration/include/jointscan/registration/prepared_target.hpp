@@ -23,6 +23,9 @@ class PreparedTarget {
  public:
   // Throws InputError when `target` has fewer than 10 points.
   explicit PreparedTarget(const PointCloud& target, const TargetOptions& options = {});
+  // The same, taking over the points (and normals) of a cloud the caller no longer needs
+  // instead of copying them.
+  explicit PreparedTarget(PointCloud&& target, const TargetOptions& options = {});
   ~PreparedTarget();
   PreparedTarget(PreparedTarget&&) noexcept;
   PreparedTarget& operator=(PreparedTarget&&) noexcept;
@@ -54,6 +57,7 @@ class PreparedTarget {
                       int threads) const;
 
  private:
+  void estimate_scales(const TargetOptions& options);  // noise_sigma and point_spacing
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
