@@ -188,7 +188,8 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
   const bool slides = joint && (joint->family == ScrewFamily::cylindrical || joint->family == ScrewFamily::prismatic);
   const double radius = rms_radius(parts);
   int rounds = 0;
-  while (rounds < options.rounds) {
+  // No match distance (points all alike): nothing to match, the poses stay as they are.
+  while (rounds < options.rounds && options.match_distance > 0) {
     if (joint)
       for (int i = 0; i < n; ++i) (*T_moving)[i] = screw_motion(*joint, (*phi)[i], (*d)[i]) * (*T_base)[i];
     // Moving points are searched under their moving poses; with the joint they are kept under
