@@ -7,6 +7,7 @@
 #include <random>
 #include <tuple>
 
+#include "jointscan/estimation/rotation.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/simulation/articulated_object.hpp"
@@ -25,7 +26,7 @@ Eigen::Isometry3d iso(const RigidPose& p) {
 }
 
 double rotation_deg(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
-  return Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle() * 180.0 / M_PI;
+  return rotation_angle(A.linear().transpose() * B.linear()) * 180.0 / M_PI;
 }
 
 // How far B moves the points of `part` (scan frame) from where A puts them: the largest.
@@ -41,7 +42,7 @@ Eigen::Isometry3d perturbation(double deg, double shift, const Eigen::Vector3d& 
   const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
   const Eigen::Vector3d dir = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix();
+  T.linear() = rotation_about(axis, deg * M_PI / 180.0);
   T.translation() = c - T.linear() * c + shift * dir;
   return T;
 }
@@ -126,12 +127,8 @@ TEST(JointRefinement, CabinetPosesAndHingeRecoveredFromPerturbedTracking) {
   const JointRefinement refined = refine_with_joint(s.parts, 0, s.start_base, s.start_moving, start, options_for(s));
 
   ASSERT_EQ(refined.T_ref_from_base.size(), static_cast<std::size_t>(n));
-  const double axis_error_deg =
-      std::acos(std::min(1.0, std::abs(refined.joint.axis.dot(session.axis_dir_ref)))) * 180.0 / M_PI;
-  const Eigen::Vector3d offset = refined.joint.point - session.axis_point_ref;
-  const double line_distance = (offset - offset.dot(session.axis_dir_ref) * session.axis_dir_ref).norm();
-  EXPECT_LT(axis_error_deg, 0.3);
-  EXPECT_LT(line_distance, 0.003 * size);
+  EXPECT_LT(line_angle_deg(refined.joint.axis, session.axis_dir_ref), 0.3);
+  EXPECT_LT(distance_to_line(refined.joint.point, session.axis_point_ref, session.axis_dir_ref), 0.003 * size);
   for (int i = 1; i < n; ++i) {
     EXPECT_LT(rotation_deg(refined.T_ref_from_base[i], s.true_base[i]), 0.3) << "scan " << i;
     EXPECT_LT(rotation_deg(refined.T_ref_from_moving[i], s.true_moving[i]), 0.3) << "scan " << i;

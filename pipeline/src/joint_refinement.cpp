@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <unordered_map>
 
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/estimation/se3_residual.hpp"
 #include "jointscan/segmentation/parallel_for.hpp"
 
 namespace jointscan::pipeline {
@@ -69,10 +71,15 @@ struct MovingPair {
   }
 };
 
+// Which joint variables a family frees: the turn phi (all but prismatic), the slide d
+// (cylindrical, prismatic; helical slides by h phi).
+bool turns(ScrewFamily f) { return f != ScrewFamily::prismatic; }
+bool slides(ScrewFamily f) { return f == ScrewFamily::cylindrical || f == ScrewFamily::prismatic; }
+
 // M(phi, d) as an isometry.
 Eigen::Isometry3d screw_motion(const ScrewJoint& joint, double phi, double d) {
   Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
-  M.linear() = Eigen::AngleAxisd(phi, joint.axis).toRotationMatrix();
+  M.linear() = rotation_about(joint.axis, phi);
   M.translation() = joint.point - M.linear() * joint.point + (d + joint.pitch * phi) * joint.axis;
   return M;
 }
@@ -151,7 +158,7 @@ std::vector<Match> matches(const std::vector<const PointCloud*>& clouds, int i, 
 Eigen::Isometry3d updated(const std::array<double, 6>& delta, const Eigen::Isometry3d& T) {
   Eigen::Isometry3d update = Eigen::Isometry3d::Identity();
   const Eigen::Vector3d w(delta[0], delta[1], delta[2]);
-  if (w.norm() > 0) update.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  if (w.norm() > 0) update.linear() = rotation_about(w.normalized(), w.norm());
   update.translation() = Eigen::Vector3d(delta[3], delta[4], delta[5]);
   return update * T;
 }
@@ -184,8 +191,8 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
     base_clouds.push_back(&p.base);
     moving_clouds.push_back(&p.moving);
   }
-  const bool turns = joint && joint->family != ScrewFamily::prismatic;
-  const bool slides = joint && (joint->family == ScrewFamily::cylindrical || joint->family == ScrewFamily::prismatic);
+  const bool joint_turns = joint && turns(joint->family);
+  const bool joint_slides = joint && slides(joint->family);
   const double radius = rms_radius(parts);
   int rounds = 0;
   // No match distance (points all alike): nothing to match, the poses stay as they are.
@@ -238,11 +245,11 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
       fix(&(*phi)[reference]);
       fix(&(*d)[reference]);
       for (int i = 0; i < n; ++i) {
-        if (!turns) fix(&(*phi)[i]);
-        if (!slides) fix(&(*d)[i]);
+        if (!joint_turns) fix(&(*phi)[i]);
+        if (!joint_slides) fix(&(*d)[i]);
       }
       if (joint->family != ScrewFamily::helical) fix(&h);
-      if (!turns) fix(c);
+      if (!joint_turns) fix(c);
       if (problem.HasParameterBlock(u)) problem.SetManifold(u, new ceres::SphereManifold<3>());
     }
     ceres::Solver::Options solver;
@@ -290,15 +297,12 @@ JointRefinement refine_with_joint(const std::vector<PartSamples>& parts, int ref
   // Initial joint values: those of the tracked relative motions D_i = T_ref_from_moving_i
   // T_ref_from_base_i^-1 about and along the axis (a rotation about u moves no point along u,
   // so the translation of D along u is the slide whatever c is).
-  const bool turns = initial.family != ScrewFamily::prismatic;
-  const bool slides = initial.family == ScrewFamily::cylindrical || initial.family == ScrewFamily::prismatic;
   std::vector<double> phi(n, 0.0), d(n, 0.0);
   for (int i = 0; i < n; ++i) {
     if (i == reference) continue;
     const Eigen::Isometry3d D = T_ref_from_moving[i] * T_ref_from_base[i].inverse();
-    const Eigen::AngleAxisd aa(D.linear());
-    if (turns) phi[i] = aa.angle() * aa.axis().dot(out.joint.axis);
-    if (slides) d[i] = D.translation().dot(out.joint.axis) - out.joint.pitch * phi[i];
+    if (turns(initial.family)) phi[i] = so3_log(D.linear()).dot(out.joint.axis);
+    if (slides(initial.family)) d[i] = D.translation().dot(out.joint.axis) - out.joint.pitch * phi[i];
   }
   out.rounds = solve_rounds(parts, reference, options, &out.joint, &phi, &d, &out.T_ref_from_base,
                             &out.T_ref_from_moving);
