@@ -101,6 +101,14 @@ JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_movin
                                       shift * fit.uncertainty.axis_b_deg / kDegPerRad);
   for (std::size_t i = 0; i < fit.outlier.size(); ++i)
     if (fit.outlier[i]) out.outlier_poses.push_back(static_cast<int>(i));
+  if (!out.outlier_poses.empty()) {
+    // The paper estimator's warnings (range, motion against noise) are of the poses the joint
+    // explains: a pose it leaves out would count as rotation noise.
+    std::vector<RigidPose> explained;
+    for (std::size_t i = 0; i < poses.size(); ++i)
+      if (!fit.outlier[i]) explained.push_back(poses[i]);
+    if (explained.size() >= 3) out.warnings = estimate_revolute(explained, options).diagnostics.warnings;
+  }
   for (double r : fit.rotation_residual_rad) out.rotation_residual_deg.push_back(r * kDegPerRad);
   out.translation_residual = fit.translation_residual;
   return out;

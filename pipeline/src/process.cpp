@@ -290,32 +290,70 @@ std::string fmt(double v, int precision = 2) {
   return s.str();
 }
 
-// Stage 5, the refinement: scan i's points of one part registered to the other scans'
-// points of that part merged into one model (leave-one-out, so that a scan's own points do not
-// hold it where it is). The gauge is fixed afterwards so that the reference's pose is the
-// identity: the part model frame is the reference scan's frame.
+// Every scan's points of one part, an even subsample of each (scan frames).
+std::vector<PointCloud> part_subsamples(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part) {
+  std::vector<PointCloud> parts;
+  for (std::size_t i = 0; i < scans.size(); ++i)
+    parts.push_back(subsample(part_points(scans[i].cloud, labels[i], part), kRegistrationPoints));
+  return parts;
+}
+
+// The other scans' points of a part under their poses, merged (the reference frame): scan i's
+// model of the part, leave-one-out so that a scan's own points do not hold it where it is.
+PointCloud leave_one_out_model(const std::vector<PointCloud>& parts,
+                               const std::vector<Eigen::Isometry3d>& T_ref_from_scan, int i) {
+  PointCloud model;
+  for (std::size_t j = 0; j < parts.size(); ++j)
+    if (static_cast<int>(j) != i) append_points(model, parts[j], T_ref_from_scan[j]);
+  return model;
+}
+
+// Stage 5, the refinement: scan i's points of one part registered to its leave-one-out model
+// of the part. The gauge is fixed afterwards so that the reference's pose is the identity: the
+// part model frame is the reference scan's frame.
 void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,
                        int r, int threads, double match_distance,
-                       std::vector<Eigen::Isometry3d>* T_ref_from_scan,
-                       std::vector<double>* rms) {
+                       std::vector<Eigen::Isometry3d>* T_ref_from_scan) {
   const int n = static_cast<int>(scans.size());
-  std::vector<PointCloud> parts(n);
-  for (int i = 0; i < n; ++i)
-    parts[i] = subsample(part_points(scans[i].cloud, labels[i], part), kRegistrationPoints);
+  const std::vector<PointCloud> parts = part_subsamples(scans, labels, part);
   std::vector<Eigen::Isometry3d> refined = *T_ref_from_scan;
   segmentation::parallel_for(n, threads, [&](int i) {
     if (parts[i].size() < kMinScanPoints) return;
-    PointCloud model;
-    for (int j = 0; j < n; ++j)
-      if (j != i) append_points(model, parts[j], (*T_ref_from_scan)[j]);
+    const PointCloud model = leave_one_out_model(parts, *T_ref_from_scan, i);
     if (model.size() < kMinScanPoints) return;
     const PreparedTarget target(model, target_options(1));
-    const Fit fit = best_registration(parts[i], scans[i].noise, target, {(*T_ref_from_scan)[i]}, match_distance);
-    refined[i] = fit.T_target_from_source;
-    (*rms)[i] = fit.rmse;
+    refined[i] = best_registration(parts[i], scans[i].noise, target, {(*T_ref_from_scan)[i]}, match_distance)
+                     .T_target_from_source;
   });
   const Eigen::Isometry3d gauge = refined[r].inverse();
   for (int i = 0; i < n; ++i) (*T_ref_from_scan)[i] = gauge * refined[i];
+}
+
+// Per scan, how well its final pose puts its points of a part on the other scans' points of
+// it: the RMS point-to-plane distance (the nearest model point's normal) over the points within
+// the match distance of the leave-one-out model; 0 for a scan without such points.
+std::vector<double> part_fit_rms(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,
+                                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance,
+                                 int threads) {
+  const int n = static_cast<int>(scans.size());
+  const std::vector<PointCloud> parts = part_subsamples(scans, labels, part);
+  std::vector<double> rms(n, 0.0);
+  segmentation::parallel_for(n, threads, [&](int i) {
+    const PointCloud model = leave_one_out_model(parts, T_ref_from_scan, i);
+    if (parts[i].size() == 0 || model.size() < kMinScanPoints) return;
+    const PreparedTarget target(model, target_options(1));
+    std::vector<Eigen::Vector3d> queries;
+    for (const auto& p : parts[i].points) queries.push_back(T_ref_from_scan[i] * p);
+    std::vector<int> index;
+    std::vector<double> d2;
+    target.nearest_within(queries, match_distance, &index, &d2, 1);
+    double sum2 = 0;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < queries.size(); ++k)
+      if (index[k] >= 0) sum2 += std::pow(model.normals[index[k]].dot(queries[k] - model.points[index[k]]), 2), ++count;
+    if (count > 0) rms[i] = std::sqrt(sum2 / count);
+  });
+  return rms;
 }
 
 // Joint motions to start the first tracking step from, where no neighbour's joint motion is
@@ -545,7 +583,6 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
 
   // 5. track the moving part across scans, then alternate labels and part poses.
   std::vector<Eigen::Isometry3d> T_ref_from_moving = T_ref_from_base;
-  std::vector<double> rms_base(n, 0.0), rms_moving(n, 0.0);
   if (no_joint.empty()) {
     PointCloud model = subsample(part_points(scans[r].cloud, labels[r], kMoving), kRegistrationPoints);
     T_ref_from_moving[r] = Eigen::Isometry3d::Identity();
@@ -576,8 +613,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     }
     // Each part's poses refined on the other scans' points of that part, labels from them.
     progress.report("refine", "part poses and labels");
-    refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base, &rms_base);
-    refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving, &rms_moving);
+    refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
+    refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving);
     labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
   }
 
@@ -735,8 +772,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       for (auto& v : l)
         if (v == kMoving) v = kBase;
     T_ref_from_moving = T_ref_from_base;
-    rms_moving.assign(n, 0.0);
   }
+  const std::vector<double> rms_base = part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+  const std::vector<double> rms_moving =
+      jr.has_axis ? part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads)
+                  : std::vector<double>(n, 0.0);
 
   // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;
