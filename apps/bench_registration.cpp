@@ -77,6 +77,16 @@ struct Pair {
   std::string source, target;  // file names, e.g. bun045.ply -> bun000.ply
 };
 
+// 270->180 (views 90 degrees apart, a grazing overlap) has one point-to-plane optimum,
+// 0.36-0.45 deg from bun.conf for every seed, kernel, subset size, target normal k (6-48),
+// noise floor (1-4x), cutoff, and with grazing or edge points left out. It fits the overlap
+// to the noise: RMS residual 0.075 mm there (as on the other pairs), 0.227 mm at bun.conf.
+// bun.conf is a compromise of all ten scans: a pose graph of our ICP on the other 21
+// overlapping pairs puts 270->180 0.22 deg from bun.conf and 0.47 deg from this optimum, and
+// a 0.1% depth scale error of the scans changes that by 0.05-0.12 deg. PCL's ICPWithNormals
+// (6-spacing correspondences) lands 0.23 deg from bun.conf by fitting the overlap worse
+// (0.146 mm RMS): a fit of this pair alone does not meet 0.3 deg against bun.conf.
+
 const std::vector<Pair> kPairs = {{"bun045.ply", "bun000.ply"},
                                   {"bun000.ply", "bun315.ply"},
                                   {"bun090.ply", "bun045.ply"},
