@@ -2,6 +2,7 @@
 // ground truth, and bad input (exit codes, messages, nothing half-written).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -210,6 +211,53 @@ TEST(ProcessBadInput, CorruptScanAmongGoodOnesIsSkipped) {
   bool named = false;
   for (const auto& w : report["warnings"]) named |= w.get<std::string>().find("scan_99_corrupt.ply") != std::string::npos;
   EXPECT_TRUE(named);
+}
+
+// testdata/pliers with the moving part of three scans replaced by a surface no other scan shows
+// (the sensor-facing half of a sphere as large as the part, where the part was; e.g. a door
+// seen from its inside once it opened past the sensor's line of sight): no joint (exit 1) and
+// a message naming those scans, not a joint fitted to what the tracking made of them.
+TEST(ProcessBadInput, MovingPartNotFoundInAQuarterOfTheScans) {
+  TempDir dir("process_not_found");
+  const fs::path scans = dir.path() / "scans";
+  fs::create_directories(scans);
+  const std::vector<std::string> replaced{"scan_05.ply", "scan_06.ply", "scan_07.ply"};
+  for (const auto& entry : fs::directory_iterator(jointscan::test::testdata("pliers"))) {
+    if (entry.path().extension() != ".ply") continue;
+    const std::string name = entry.path().filename().string();
+    jointscan::PointCloud cloud = jointscan::read_ply(entry.path().string());
+    cloud.grid_rows = cloud.grid_cols = 0;
+    cloud.grid.clear();
+    if (std::count(replaced.begin(), replaced.end(), name)) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      std::size_t count = 0;
+      for (std::size_t k = 0; k < cloud.size(); ++k)
+        if (cloud.labels[k] == 1) c += cloud.points[k], ++count;
+      ASSERT_GT(count, 100u) << name;
+      c /= static_cast<double>(count);
+      double radius2 = 0;
+      for (std::size_t k = 0; k < cloud.size(); ++k)
+        if (cloud.labels[k] == 1) radius2 += (cloud.points[k] - c).squaredNorm();
+      const double radius = std::sqrt(radius2 / count);
+      // Even points on the half facing the sensor (at the origin), a golden-angle spiral.
+      const Eigen::Vector3d towards_sensor = -c.normalized();
+      const Eigen::Matrix3d R = jointscan::smallest_rotation(Eigen::Vector3d::UnitZ(), towards_sensor);
+      std::size_t m = 0;
+      for (std::size_t k = 0; k < cloud.size(); ++k) {
+        if (cloud.labels[k] != 1) continue;
+        const double z = 1.0 - (m + 0.5) / count, r = std::sqrt(1 - z * z), a = 2.399963 * m++;
+        cloud.points[k] = c + radius * (R * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), z));
+      }
+    }
+    cloud.labels.clear();
+    jointscan::write_ply((scans / name).string(), cloud);
+  }
+  const auto r = run_jointscan("process \"" + scans.string() + "\" -o \"" + dir.file("out") + "\" --quiet");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("the moving part was not found in"), std::string::npos) << r.err;
+  for (const auto& name : replaced) EXPECT_NE(r.err.find(name), std::string::npos) << name << ": " << r.err;
+  const json report = read_json(dir.path() / "out" / "report.json");
+  EXPECT_EQ(report["joint"]["type"], "rigid");
 }
 
 TEST(ProcessBadInput, UnwritableOutputFolder) {

@@ -589,28 +589,63 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     const std::vector<Eigen::Isometry3d> first_turns =
         contact_turns(subsample(part_points(scans[r].cloud, labels[r], kBase), 4 * kRegistrationPoints),
                       model, 3.0 * spacing);
+    // A scan whose moving points the best start puts less than kMinOverlapFraction on the
+    // model shows a surface of the part the others do not (a door seen from its inside once it
+    // opened past the sensor's line of sight): not found, kept out of the model and of later
+    // scans' starts.
+    std::vector<char> found(n, 0);
+    found[r] = 1;
+    auto found_towards_reference = [&](int i) {
+      int nb = towards_reference(i, r);
+      while (!found[nb]) nb = towards_reference(nb, r);
+      return nb;
+    };
+    std::string not_found;
+    int not_found_count = 0;
     for (int i : outward_order(n, r)) {
       progress.scan("track", i, n, scans[i].file);
       const PointCloud moving =
           subsample(part_points(scans[i].cloud, labels[i], kMoving), kRegistrationPoints);
-      if (moving.size() < kMinScanPoints) continue;
       // Starts: no joint motion, the neighbour's joint motion, and the neighbour's extrapolated
       // by its own step (even angle steps). D = T_ref_from_moving * T_ref_from_base^-1.
-      const int nb = towards_reference(i, r);
+      const int nb = found_towards_reference(i);
       const Eigen::Isometry3d D_nb = T_ref_from_moving[nb] * T_ref_from_base[nb].inverse();
       std::vector<Eigen::Isometry3d> starts{T_ref_from_base[i], D_nb * T_ref_from_base[i]};
       if (nb != r) {
-        const int nb2 = towards_reference(nb, r);
+        const int nb2 = found_towards_reference(nb);
         const Eigen::Isometry3d D_nb2 = T_ref_from_moving[nb2] * T_ref_from_base[nb2].inverse();
         starts.push_back(D_nb * D_nb2.inverse() * D_nb * T_ref_from_base[i]);
       } else {
         for (const auto& G : first_turns) starts.push_back(G * T_ref_from_base[i]);
       }
-      const PreparedTarget target(model, target_options(1));
-      const Fit fit = best_registration(moving, scans[i].noise, target, starts, match_distance, {}, threads);
+      Fit fit;
+      if (moving.size() >= kMinScanPoints) {
+        const PreparedTarget target(model, target_options(1));
+        fit = best_registration(moving, scans[i].noise, target, starts, match_distance, {}, threads);
+      }
+      if (fit.score < kMinOverlapFraction) {
+        not_found += (not_found.empty() ? "" : ", ") + scans[i].file + " (" +
+                     fmt(100 * std::max(0.0, fit.score), 0) + "% of " + std::to_string(moving.size()) + ")";
+        ++not_found_count;
+        continue;
+      }
+      found[i] = 1;
       T_ref_from_moving[i] = fit.T_target_from_source;
       append_points(model, moving, T_ref_from_moving[i]);
     }
+    if (not_found_count >= kMaxOutlierPoseFraction * n) {
+      no_joint = "the moving part was not found in " + std::to_string(not_found_count) + " of " + std::to_string(n) +
+                 " scans, " + not_found + " of their moving points on the other scans' moving part: they show a "
+                 "side of it that the others do not (e.g. a door seen from its inside once opened past the sensor's "
+                 "line of sight), or the segmentation failed there";
+    } else if (!not_found.empty()) {
+      const std::string w = "the moving part was not found in " + not_found +
+                            " of their moving points on the other scans' moving part; left to the joint estimate";
+      progress.warn(w);
+      report.warnings.push_back(w);
+    }
+  }
+  if (no_joint.empty()) {
     // Each part's poses refined on the other scans' points of that part, labels from them.
     progress.report("refine", "part poses and labels");
     refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
