@@ -165,8 +165,9 @@ void check_ground_truth(const ArticulatedObject& o, ScanPlan plan, int width) {
   const RigidPose base_ref = pose_from_json(gt["scans"][0]["pose_base"]);
   // The joint in the base frame, carried into the reference frame, is the reference axis.
   EXPECT_NEAR(axis.dot(base_ref.R * vec_from_json(gt["axis_base"])), 1.0, 1e-12);
-  if (gt["joint_type"] == "revolute")  // (a prismatic axis is a direction, its point arbitrary)
+  if (gt["joint_type"] == "revolute") {  // (a prismatic axis is a direction, its point arbitrary)
     EXPECT_LT(distance_to_line(base_ref.R * vec_from_json(gt["center_base"]) + base_ref.t, point, axis), 1e-9);
+  }
   const RigidPose moving_ref = pose_from_json(gt["scans"][0]["pose_moving"]);
   const TriangleMesh moving_surface_ref = transformed(o.moving, moving_ref);
   const TriangleMesh base_surface_ref = transformed(o.base, base_ref);
