@@ -14,4 +14,4 @@ target_include_directories(jointscan_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_include_directories(jointscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_pipeline
   PUBLIC jointscan_segmentation jointscan_registration jointscan_estimation jointscan_io Eigen3::Eigen
-  PRIVATE Ceres::ceres OpenMeshCore nlohmann_json::nlohmann_json ${PCL_SEARCH_LIBRARIES} ${PCL_KDTREE_LIBRARIES})
+  PRIVATE OpenMeshCore nlohmann_json::nlohmann_json ${PCL_SEARCH_LIBRARIES} ${PCL_KDTREE_LIBRARIES})

@@ -1,10 +1,9 @@
 #include "jointscan/pipeline/joint_refinement.hpp"
 
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
-
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <unordered_map>
 
@@ -15,61 +14,6 @@
 namespace jointscan::pipeline {
 
 namespace {
-
-// x = Exp(delta) p: the small left update delta = (rotation vector, translation) of a pose
-// applied to a point p already under that pose.
-template <class T>
-void apply_update(const T* delta, const Eigen::Vector3d& p, T* x) {
-  const T pp[3] = {T(p.x()), T(p.y()), T(p.z())};
-  ceres::AngleAxisRotatePoint(delta, pp, x);
-  for (int k = 0; k < 3; ++k) x[k] += delta[3 + k];
-}
-
-// M(phi, d) x of the header, with u a unit vector.
-template <class T>
-void apply_screw(const T* phi, const T* d, const T* h, const T* u, const T* c, const T* x, T* out) {
-  const T y[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
-  const T rotation[3] = {phi[0] * u[0], phi[0] * u[1], phi[0] * u[2]};
-  ceres::AngleAxisRotatePoint(rotation, y, out);
-  const T slide = d[0] + h[0] * phi[0];
-  for (int k = 0; k < 3; ++k) out[k] += c[k] + slide * u[k];
-}
-
-// A base point p of scan i matched to the base point q (normal n) of scan j, both under the
-// round's base poses: n_j . (Exp(delta_i) p - Exp(delta_j) q), n_j = Exp(delta_j) rotating n.
-struct BasePair {
-  Eigen::Vector3d p, q, n;
-  template <class T>
-  bool operator()(const T* delta_i, const T* delta_j, T* r) const {
-    T x[3], y[3], m[3];
-    apply_update(delta_i, p, x);
-    apply_update(delta_j, q, y);
-    const T nn[3] = {T(n.x()), T(n.y()), T(n.z())};
-    ceres::AngleAxisRotatePoint(delta_j, nn, m);
-    r[0] = m[0] * (x[0] - y[0]) + m[1] * (x[1] - y[1]) + m[2] * (x[2] - y[2]);
-    return true;
-  }
-};
-
-// The same for moving points, each scan's joint motion applied after its base pose.
-struct MovingPair {
-  Eigen::Vector3d p, q, n;
-  template <class T>
-  bool operator()(const T* delta_i, const T* phi_i, const T* d_i, const T* delta_j, const T* phi_j,
-                  const T* d_j, const T* h, const T* u, const T* c, T* r) const {
-    T x[3], y[3], x_m[3], y_m[3], m[3], m_m[3];
-    apply_update(delta_i, p, x);
-    apply_update(delta_j, q, y);
-    apply_screw(phi_i, d_i, h, u, c, x, x_m);
-    apply_screw(phi_j, d_j, h, u, c, y, y_m);
-    const T nn[3] = {T(n.x()), T(n.y()), T(n.z())};
-    ceres::AngleAxisRotatePoint(delta_j, nn, m);
-    const T rotation[3] = {phi_j[0] * u[0], phi_j[0] * u[1], phi_j[0] * u[2]};
-    ceres::AngleAxisRotatePoint(rotation, m, m_m);
-    r[0] = m_m[0] * (x_m[0] - y_m[0]) + m_m[1] * (x_m[1] - y_m[1]) + m_m[2] * (x_m[2] - y_m[2]);
-    return true;
-  }
-};
 
 // Which joint variables a family frees: the turn phi (all but prismatic), the slide d
 // (cylindrical, prismatic; helical slides by h phi).
@@ -93,49 +37,60 @@ struct Match {
 
 // Every scan's points of one part under their poses, hashed into cubes of the match distance,
 // so that a point's nearest neighbour of another scan within that distance is in one of the
-// 27 cubes about it.
+// 27 cubes about it. The points are stored cube by cube, each cube's points contiguous.
 class PartGrid {
  public:
   PartGrid(const std::vector<const PointCloud*>& clouds, const std::vector<Eigen::Isometry3d>& T_model_from_scan,
            double cell)
       : cell_(cell) {
+    std::vector<std::pair<std::int64_t, Point>> keyed;
     for (std::size_t j = 0; j < clouds.size(); ++j)
       for (std::size_t k = 0; k < clouds[j]->size(); ++k) {
-        points_.push_back(T_model_from_scan[j] * clouds[j]->points[k]);
-        owner_.emplace_back(static_cast<int>(j), static_cast<int>(k));
-        cells_[key(cube(points_.back()))].push_back(static_cast<int>(points_.size() - 1));
+        const Eigen::Vector3d x = T_model_from_scan[j] * clouds[j]->points[k];
+        keyed.push_back({key(cube(x)), {x, static_cast<int>(j), static_cast<int>(k)}});
       }
+    std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    points_.reserve(keyed.size());
+    for (std::size_t m = 0; m < keyed.size(); ++m) {
+      if (m == 0 || keyed[m].first != keyed[m - 1].first) cells_[keyed[m].first] = {static_cast<int>(m), 0};
+      ++cells_[keyed[m].first].second;
+      points_.push_back(keyed[m].second);
+    }
   }
 
   // The nearest point within the cell size that is not scan `i`'s: (scan, point) or (-1, -1).
   std::pair<int, int> nearest_other(const Eigen::Vector3d& x, int i) const {
     const Eigen::Array3i c = cube(x);
     double best = cell_ * cell_;
-    std::pair<int, int> found{-1, -1};
+    const Point* found = nullptr;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz) {
           const auto it = cells_.find(key(c + Eigen::Array3i(dx, dy, dz)));
           if (it == cells_.end()) continue;
-          for (int m : it->second) {
-            if (owner_[m].first == i) continue;
-            const double d2 = (points_[m] - x).squaredNorm();
-            if (d2 <= best) best = d2, found = owner_[m];
+          const auto [first, count] = it->second;
+          for (const Point* q = &points_[first]; q != &points_[first] + count; ++q) {
+            if (q->scan == i) continue;
+            const double d2 = (q->x - x).squaredNorm();
+            if (d2 <= best) best = d2, found = q;
           }
         }
-    return found;
+    return found ? std::pair{found->scan, found->index} : std::pair{-1, -1};
   }
 
  private:
+  struct Point {
+    Eigen::Vector3d x;
+    int scan, index;
+  };
   Eigen::Array3i cube(const Eigen::Vector3d& x) const { return (x / cell_).array().floor().cast<int>(); }
   static std::int64_t key(const Eigen::Array3i& c) {
     return (static_cast<std::int64_t>(c.x() & 0x1fffff) << 42) | (static_cast<std::int64_t>(c.y() & 0x1fffff) << 21) |
            static_cast<std::int64_t>(c.z() & 0x1fffff);
   }
   double cell_;
-  std::vector<Eigen::Vector3d> points_;
-  std::vector<std::pair<int, int>> owner_;
-  std::unordered_map<std::int64_t, std::vector<int>> cells_;
+  std::vector<Point> points_;
+  std::unordered_map<std::int64_t, std::pair<int, int>> cells_;  // first point, count
 };
 
 // Scan i's points of a part matched to the nearest point of that part in the other scans
@@ -154,12 +109,11 @@ std::vector<Match> matches(const std::vector<const PointCloud*>& clouds, int i, 
   return out;
 }
 
-// Exp(delta) T: the left update of the solve applied to a pose.
-Eigen::Isometry3d updated(const std::array<double, 6>& delta, const Eigen::Isometry3d& T) {
+// Exp(delta) T: a left update (rotation vector, translation) applied to a pose.
+Eigen::Isometry3d updated(const Eigen::Matrix<double, 6, 1>& delta, const Eigen::Isometry3d& T) {
   Eigen::Isometry3d update = Eigen::Isometry3d::Identity();
-  const Eigen::Vector3d w(delta[0], delta[1], delta[2]);
-  if (w.norm() > 0) update.linear() = rotation_about(w.normalized(), w.norm());
-  update.translation() = Eigen::Vector3d(delta[3], delta[4], delta[5]);
+  update.linear() = so3_exp(delta.head<3>());
+  update.translation() = delta.tail<3>();
   return update * T;
 }
 
@@ -179,6 +133,266 @@ double rms_radius(const std::vector<PartSamples>& parts) {
   return std::sqrt(sum / count);
 }
 
+// The values one round's solve moves: each scan's left updates U of its round poses (base;
+// moving without the joint), and the joint with each scan's joint values.
+struct State {
+  std::vector<Eigen::Isometry3d> base_update, moving_update;
+  ScrewJoint joint;
+  std::vector<double> phi, d;
+
+  // Scan i's moving pose relative to its round pose before the joint motion (with the joint:
+  // its base pose; without: its moving pose).
+  Eigen::Isometry3d moving(int i, bool with_joint) const {
+    return with_joint ? screw_motion(joint, phi[i], d[i]) * base_update[i] : moving_update[i];
+  }
+};
+
+// How far the change from one state to another moves the parts: the largest over the scans
+// and parts of a pose change's turn at the points' RMS radius plus its shift.
+double displacement(const State& from, const State& to, bool joint, double radius) {
+  auto moved = [radius](const Eigen::Isometry3d& change) {
+    return rotation_angle(change.linear()) * radius + change.translation().norm();
+  };
+  double out = 0;
+  for (int i = 0; i < static_cast<int>(from.base_update.size()); ++i)
+    out = std::max({out, moved(to.base_update[i] * from.base_update[i].inverse()),
+                    moved(to.moving(i, joint) * from.moving(i, joint).inverse())});
+  return out;
+}
+
+// The derivatives of one pair's residual in a fixed layout (the slots), and where each slot
+// sits among the solve's unknowns (-1: held fixed, or not one of the pair's).
+enum Slot {
+  pose_i = 0, pose_j = 6, phi_i = 12, d_i = 13, phi_j = 14, d_j = 15, axis_turn = 16, point_shift = 18, pitch_change = 20
+};
+constexpr int kSlots = 21;
+using PairJacobian = Eigen::Matrix<double, kSlots, 1>;
+
+// The unknowns of a round's solve, numbered: per scan the first of its 6 pose update values
+// (base; moving without the joint) and its joint values; the first of the 2 values turning
+// the axis (about the tangent basis, through the axis point) and moving the axis point across
+// the axis (its position along the axis is no unknown: it changes no motion); the pitch.
+struct Unknowns {
+  std::vector<int> base, moving, phi, d;
+  int axis = -1, point = -1, pitch = -1;
+  int count = 0;
+  bool joint;
+
+  Unknowns(int n, int reference, const ScrewJoint* joint)
+      : base(n, -1), moving(n, -1), phi(n, -1), d(n, -1), joint(joint != nullptr) {
+    auto next = [this](int size) { return (count += size) - size; };
+    for (int i = 0; i < n; ++i) {
+      if (i == reference) continue;  // the gauge: the reference's poses, or base pose and joint value
+      base[i] = next(6);
+      if (!joint) moving[i] = next(6);
+      if (joint && turns(joint->family)) phi[i] = next(1);
+      if (joint && slides(joint->family)) d[i] = next(1);
+    }
+    if (!joint) return;
+    axis = next(2);
+    if (turns(joint->family)) point = next(2);
+    if (joint->family == ScrewFamily::helical) pitch = next(1);
+  }
+
+  // The unknown of each slot for a pair of scans i, j of the base or the moving part.
+  std::array<int, kSlots> slots(int i, int j, bool moving_part) const {
+    std::array<int, kSlots> s;
+    s.fill(-1);
+    const std::vector<int>& pose = moving_part && !joint ? moving : base;
+    for (int k = 0; k < 6; ++k) {
+      if (pose[i] >= 0) s[pose_i + k] = pose[i] + k;
+      if (pose[j] >= 0) s[pose_j + k] = pose[j] + k;
+    }
+    if (!moving_part || !joint) return s;
+    s[phi_i] = phi[i], s[d_i] = d[i], s[phi_j] = phi[j], s[d_j] = d[j], s[pitch_change] = pitch;
+    for (int k = 0; k < 2; ++k) {
+      if (axis >= 0) s[axis_turn + k] = axis + k;
+      if (point >= 0) s[point_shift + k] = point + k;
+    }
+    return s;
+  }
+};
+
+// Two unit vectors orthogonal to the axis: the directions its updates turn it about and move
+// its point along.
+Eigen::Matrix<double, 3, 2> across(const Eigen::Vector3d& u) {
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = u.unitOrthogonal();
+  B.col(1) = u.cross(B.col(0));
+  return B;
+}
+
+// The residual of a pair of points of one rigid part (no joint motion between the scans),
+//   r = n'.(x - y),  x = U_i p, y = U_j q, n' = U_j n,
+// and its derivatives in the left updates of U_i, U_j (rotation vector, translation):
+//   dr/dU_i = (x x n', n'),  dr/dU_j = -(x x n', n')  (a common motion changes nothing).
+double rigid_pair_residual(const Match& m, const Eigen::Isometry3d& U_i, const Eigen::Isometry3d& U_j,
+                           PairJacobian* J) {
+  const Eigen::Vector3d x = U_i * m.p, y = U_j * m.q, n = U_j.linear() * m.n;
+  J->segment<3>(pose_i) = x.cross(n);
+  J->segment<3>(pose_i + 3) = n;
+  J->segment<6>(pose_j) = -J->segment<6>(pose_i);
+  return n.dot(x - y);
+}
+
+// The residual of a pair of moving points under the joint, the joint motion applied after
+// each scan's base pose (M_i = M(phi_i, d_i), R_i its rotation, s_i = d_i + h phi_i its slide):
+//   r = m.(x' - y'),  x' = M_i U_i p,  y' = M_j U_j q,  m = R_j U_j n (= R_j n'),
+// and its derivatives, with a = R_i^T m (m seen before scan i's joint motion) and
+// z = M_j^-1 x' (scan i's point before scan j's joint motion):
+//   dr/dU_i = (x x a, a),  dr/dU_j = (n' x z, -n'),
+//   dr/dphi_i = m.(u x (x' - c)) + h m.u = -dr/dphi_j,  dr/dd_i = m.u = -dr/dd_j,
+//   dr/dh = (phi_i - phi_j) m.u,
+// and for the axis turned by theta about c (u <- exp(theta) u) and moved by delta (c <- c +
+// delta), which is every point and normal taken by the inverse of that motion:
+//   dr/dtheta = (z - c) x n' - (x - c) x a,  dr/ddelta = n' - a   (both orthogonal to u).
+double joint_pair_residual(const Match& m, int i, const State& s, const std::vector<Eigen::Isometry3d>& M,
+                           const Eigen::Matrix<double, 3, 2>& B, PairJacobian* J) {
+  const Eigen::Vector3d& u = s.joint.axis;
+  const Eigen::Vector3d& c = s.joint.point;
+  const Eigen::Isometry3d& U_i = s.base_update[i];
+  const Eigen::Isometry3d& U_j = s.base_update[m.j];
+  const Eigen::Vector3d x = U_i * m.p, y = U_j * m.q, n = U_j.linear() * m.n;
+  const Eigen::Vector3d x_moved = M[i] * x, y_moved = M[m.j] * y, normal = M[m.j].linear() * n;
+  const Eigen::Vector3d a = M[i].linear().transpose() * normal;
+  const Eigen::Vector3d z = M[m.j].inverse() * x_moved;
+  J->segment<3>(pose_i) = x.cross(a);
+  J->segment<3>(pose_i + 3) = a;
+  J->segment<3>(pose_j) = n.cross(z);
+  J->segment<3>(pose_j + 3) = -n;
+  const double along = normal.dot(u);
+  (*J)[phi_i] = normal.dot(u.cross(x_moved - c)) + s.joint.pitch * along;
+  (*J)[phi_j] = -(*J)[phi_i];
+  (*J)[d_i] = along;
+  (*J)[d_j] = -along;
+  (*J)[pitch_change] = (s.phi[i] - s.phi[m.j]) * along;
+  J->segment<2>(axis_turn) = B.transpose() * ((z - c).cross(n) - (x - c).cross(a));
+  J->segment<2>(point_shift) = B.transpose() * (n - a);
+  return normal.dot(x_moved - y_moved);
+}
+
+// The robust cost (1/2) sum rho(r^2) of a state, rho(s) = b log(1 + s / b) (Cauchy, b the
+// residual scale squared), its gradient g and the Gauss-Newton matrix H of its iteratively
+// reweighted least squares: the weights w = rho'(r^2) = 1 / (1 + r^2 / b),
+//   g = sum w r J,  H = sum w J J^T.
+struct NormalEquations {
+  double cost = 0;
+  Eigen::VectorXd g;
+  Eigen::MatrixXd H;
+};
+
+NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_matches,
+                                 const std::vector<std::vector<Match>>& moving_matches, const Unknowns& unknowns,
+                                 const State& s, bool joint, double residual_scale, int threads) {
+  const int n = static_cast<int>(base_matches.size());
+  const double b = residual_scale * residual_scale;
+  std::vector<Eigen::Isometry3d> M;
+  if (joint)
+    for (int i = 0; i < n; ++i) M.push_back(screw_motion(s.joint, s.phi[i], s.d[i]));
+  const Eigen::Matrix<double, 3, 2> B = across(s.joint.axis);
+  // Summed per scan pair and part in the slot layout, then spread to the unknowns in scan
+  // order (the same sums whatever the thread count).
+  struct PairSums {
+    Eigen::Matrix<double, kSlots, kSlots> H = Eigen::Matrix<double, kSlots, kSlots>::Zero();
+    PairJacobian g = PairJacobian::Zero();
+  };
+  std::vector<std::vector<PairSums>> sums(n, std::vector<PairSums>(2 * n));  // [i][2 j + moving]
+  std::vector<double> cost(n, 0.0);
+  segmentation::parallel_for(n, threads, [&](int i) {
+    PairJacobian J = PairJacobian::Zero();
+    for (const bool moving_part : {false, true})
+      for (const Match& m : moving_part ? moving_matches[i] : base_matches[i]) {
+        const double r = !moving_part ? rigid_pair_residual(m, s.base_update[i], s.base_update[m.j], &J)
+                         : joint      ? joint_pair_residual(m, i, s, M, B, &J)
+                                      : rigid_pair_residual(m, s.moving_update[i], s.moving_update[m.j], &J);
+        const double w = 1.0 / (1.0 + r * r / b);
+        cost[i] += 0.5 * b * std::log1p(r * r / b);
+        PairSums& sum = sums[i][2 * m.j + moving_part];
+        if (joint && moving_part) {
+          sum.g += w * r * J;
+          sum.H.noalias() += (w * J) * J.transpose();
+        } else {  // a rigid pair has the two pose slots only
+          sum.g.head<12>() += w * r * J.head<12>();
+          sum.H.topLeftCorner<12, 12>().noalias() += (w * J.head<12>()) * J.head<12>().transpose();
+        }
+      }
+  });
+  NormalEquations out;
+  out.g = Eigen::VectorXd::Zero(unknowns.count);
+  out.H = Eigen::MatrixXd::Zero(unknowns.count, unknowns.count);
+  for (int i = 0; i < n; ++i) {
+    out.cost += cost[i];
+    for (int j = 0; j < n; ++j)
+      for (const bool moving_part : {false, true}) {
+        const PairSums& sum = sums[i][2 * j + moving_part];
+        const std::array<int, kSlots> slot = unknowns.slots(i, j, moving_part);
+        for (int a = 0; a < kSlots; ++a) {
+          if (slot[a] < 0) continue;
+          out.g[slot[a]] += sum.g[a];
+          for (int c = 0; c < kSlots; ++c)
+            if (slot[c] >= 0) out.H(slot[a], slot[c]) += sum.H(a, c);
+        }
+      }
+  }
+  return out;
+}
+
+// The state moved by a step of the unknowns.
+State stepped(const State& s, const Unknowns& unknowns, const Eigen::VectorXd& step) {
+  State out = s;
+  for (std::size_t i = 0; i < s.base_update.size(); ++i) {
+    if (unknowns.base[i] >= 0) out.base_update[i] = updated(step.segment<6>(unknowns.base[i]), s.base_update[i]);
+    if (unknowns.moving[i] >= 0)
+      out.moving_update[i] = updated(step.segment<6>(unknowns.moving[i]), s.moving_update[i]);
+    if (unknowns.phi[i] >= 0) out.phi[i] += step[unknowns.phi[i]];
+    if (unknowns.d[i] >= 0) out.d[i] += step[unknowns.d[i]];
+  }
+  const Eigen::Matrix<double, 3, 2> B = across(s.joint.axis);
+  if (unknowns.axis >= 0)
+    out.joint.axis = (so3_exp(B * step.segment<2>(unknowns.axis)) * s.joint.axis).normalized();
+  if (unknowns.point >= 0) out.joint.point += B * step.segment<2>(unknowns.point);
+  if (unknowns.pitch >= 0) out.joint.pitch += step[unknowns.pitch];
+  return out;
+}
+
+// Levenberg-Marquardt on the reweighted normal equations of the round's matches: a step
+// solves (H + lambda diag H) step = -g, and is taken when it lowers the robust cost (lambda
+// then shrinks, else it grows and the step is retried). Stops when a step lowers the cost by
+// less than kCostTolerance of it, or after kMaxIterations steps. (The cost tolerance leaves
+// the directions the surfaces hardly fix, a plate's slide in its plane, short of convergence
+// in each round; solved to convergence there, the poses free of the joint drift farther from
+// where the joint put them, and the joint estimated from them scatters more.)
+void minimise(const std::vector<std::vector<Match>>& base_matches,
+              const std::vector<std::vector<Match>>& moving_matches, const Unknowns& unknowns, bool joint,
+              const JointRefinementOptions& options, State* s) {
+  constexpr int kMaxIterations = 20;
+  constexpr double kCostTolerance = 1e-6;
+  auto evaluate = [&](const State& state) {
+    return normal_equations(base_matches, moving_matches, unknowns, state, joint, options.residual_scale,
+                            options.threads);
+  };
+  NormalEquations at = evaluate(*s);
+  // Unknowns no residual depends on (a scan without matches) get a floor under their
+  // damping, so that their step is zero rather than undetermined.
+  const double floor = 1e-12 * std::max(1.0, at.H.diagonal().maxCoeff());
+  double lambda = 1e-4;
+  for (int iteration = 0; iteration < kMaxIterations && lambda < 1e12; ++iteration) {
+    Eigen::MatrixXd damped = at.H;
+    damped.diagonal() += lambda * at.H.diagonal().cwiseMax(floor);
+    State trial = stepped(*s, unknowns, damped.ldlt().solve(-at.g));
+    NormalEquations after = evaluate(trial);
+    if (!(after.cost < at.cost)) {
+      lambda *= 10;
+      continue;
+    }
+    const bool converged = at.cost - after.cost < kCostTolerance * at.cost;
+    *s = std::move(trial);
+    at = std::move(after);
+    lambda = std::max(lambda / 10, 1e-12);
+    if (converged) return;
+  }
+}
+
 // The rounds of the header, with the joint (`joint` set: phi, d its values) or without it
 // (each part's poses free). Updates the poses (T_moving only without the joint), the joint and
 // its values; returns the number of rounds.
@@ -191,12 +405,11 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
     base_clouds.push_back(&p.base);
     moving_clouds.push_back(&p.moving);
   }
-  const bool joint_turns = joint && turns(joint->family);
-  const bool joint_slides = joint && slides(joint->family);
+  const Unknowns unknowns(n, reference, joint);
   const double radius = rms_radius(parts);
   int rounds = 0;
   // No match distance (points all alike): nothing to match, the poses stay as they are.
-  while (rounds < options.rounds && options.match_distance > 0) {
+  while (rounds < options.rounds && options.match_distance > 0 && unknowns.count > 0) {
     if (joint)
       for (int i = 0; i < n; ++i) (*T_moving)[i] = screw_motion(*joint, (*phi)[i], (*d)[i]) * (*T_base)[i];
     // Moving points are searched under their moving poses; with the joint they are kept under
@@ -209,71 +422,22 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
       base_matches[i] = matches(base_clouds, i, base_grid, *T_base, *T_base);
       moving_matches[i] = matches(moving_clouds, i, moving_grid, *T_moving, T_moving_kept);
     });
+    std::size_t match_count = 0;
+    for (int i = 0; i < n; ++i) match_count += base_matches[i].size() + moving_matches[i].size();
+    if (match_count == 0) break;
 
-    ceres::Problem problem;
-    std::vector<std::array<double, 6>> delta_base(n, std::array<double, 6>{}), delta_moving = delta_base;
-    double h = joint ? joint->pitch : 0.0;
-    double u[3] = {0, 0, 1}, c[3] = {0, 0, 0};
-    if (joint) {
-      for (int k = 0; k < 3; ++k) u[k] = joint->axis[k], c[k] = joint->point[k];
-    }
+    State s;
+    s.base_update.assign(n, Eigen::Isometry3d::Identity());
+    s.moving_update = s.base_update;
+    if (joint) s.joint = *joint, s.phi = *phi, s.d = *d;
+    const State start = s;
+    minimise(base_matches, moving_matches, unknowns, joint != nullptr, options, &s);
+    const double change = displacement(start, s, joint != nullptr, radius);
     for (int i = 0; i < n; ++i) {
-      for (const Match& m : base_matches[i])
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BasePair, 1, 6, 6>(new BasePair{m.p, m.q, m.n}),
-                                 new ceres::CauchyLoss(options.residual_scale), delta_base[i].data(),
-                                 delta_base[m.j].data());
-      for (const Match& m : moving_matches[i]) {
-        if (joint)
-          problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<MovingPair, 1, 6, 1, 1, 6, 1, 1, 1, 3, 3>(new MovingPair{m.p, m.q, m.n}),
-              new ceres::CauchyLoss(options.residual_scale), delta_base[i].data(), &(*phi)[i], &(*d)[i],
-              delta_base[m.j].data(), &(*phi)[m.j], &(*d)[m.j], &h, u, c);
-        else
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BasePair, 1, 6, 6>(new BasePair{m.p, m.q, m.n}),
-                                   new ceres::CauchyLoss(options.residual_scale), delta_moving[i].data(),
-                                   delta_moving[m.j].data());
-      }
+      (*T_base)[i] = s.base_update[i] * (*T_base)[i];
+      if (!joint) (*T_moving)[i] = s.moving_update[i] * (*T_moving)[i];
     }
-    if (problem.NumResidualBlocks() == 0) break;
-    auto fix = [&](double* block) {
-      if (problem.HasParameterBlock(block)) problem.SetParameterBlockConstant(block);
-    };
-    // The gauge: the reference's base pose, and its moving pose (free) or joint value (joint).
-    fix(delta_base[reference].data());
-    fix(delta_moving[reference].data());
-    if (joint) {
-      fix(&(*phi)[reference]);
-      fix(&(*d)[reference]);
-      for (int i = 0; i < n; ++i) {
-        if (!joint_turns) fix(&(*phi)[i]);
-        if (!joint_slides) fix(&(*d)[i]);
-      }
-      if (joint->family != ScrewFamily::helical) fix(&h);
-      if (!joint_turns) fix(c);
-      if (problem.HasParameterBlock(u)) problem.SetManifold(u, new ceres::SphereManifold<3>());
-    }
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    solver.max_num_iterations = 20;
-    solver.num_threads = options.threads;
-    solver.logging_type = ceres::SILENT;
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver, &problem, &summary);
-
-    double change = 0;
-    for (int i = 0; i < n; ++i)
-      for (const auto* delta : {&delta_base[i], &delta_moving[i]})
-        change = std::max(change, Eigen::Vector3d((*delta)[0], (*delta)[1], (*delta)[2]).norm() * radius +
-                                      Eigen::Vector3d((*delta)[3], (*delta)[4], (*delta)[5]).norm());
-    for (int i = 0; i < n; ++i) {
-      (*T_base)[i] = updated(delta_base[i], (*T_base)[i]);
-      if (!joint) (*T_moving)[i] = updated(delta_moving[i], (*T_moving)[i]);
-    }
-    if (joint) {
-      joint->axis = Eigen::Vector3d(u[0], u[1], u[2]).normalized();
-      joint->point = Eigen::Vector3d(c[0], c[1], c[2]);
-      joint->pitch = h;
-    }
+    if (joint) *joint = s.joint, *phi = s.phi, *d = s.d;
     ++rounds;
     if (change < 0.01 * options.match_distance) break;
   }

@@ -18,8 +18,11 @@
 //   sum over scans i, parts P, points p:  rho( (n_q . (T_P,i p - q))^2 )
 // (point to plane, q and n_q the nearest other-scan point of part P and its normal, rho the
 // Cauchy loss at `residual_scale`) over the base poses, joint values and axis by
-// Levenberg-Marquardt (Ceres). The reference scan fixes the gauge: its base pose is the
-// identity and its joint value zero.
+// Levenberg-Marquardt on the iteratively reweighted normal equations (weights rho'), with
+// analytic derivatives of each residual in left updates of the poses, the joint values, a turn
+// of the axis about its point and a move of the point across the axis (its position along the
+// axis moves nothing). The reference scan fixes the gauge: its base pose is the identity and
+// its joint value zero. Rounds stop when no pose moves by 1% of the match distance.
 #include <Eigen/Geometry>
 #include <vector>
 
