@@ -659,12 +659,20 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   for (int i = 0; i < n; ++i)
     if (i != r) order.push_back(i);
   for (int i : order) report.scans.push_back(scans[i].file);
-  Eigen::Vector3d moving_centroid = Eigen::Vector3d::Zero();  // reference frame
-  {
+  // The reference scan's moving points under the current labels: their centroid (reference
+  // frame; the estimate's reference point, SPEC's axis point nearest it) and RMS radius about it.
+  Eigen::Vector3d moving_centroid = Eigen::Vector3d::Zero();
+  double moving_radius = 0;
+  auto measure_moving_part = [&] {
     const PointCloud moving = part_points(scans[r].cloud, labels[r], kMoving);
+    moving_centroid.setZero();
     for (const auto& p : moving.points) moving_centroid += p;
-    if (!moving.points.empty()) moving_centroid /= static_cast<double>(moving.size());
-  }
+    moving_centroid /= static_cast<double>(std::max<std::size_t>(1, moving.size()));
+    double radius2 = 0;
+    for (const auto& p : moving.points) radius2 += (p - moving_centroid).squaredNorm();
+    moving_radius = std::sqrt(radius2 / std::max<std::size_t>(1, moving.size()));
+  };
+  measure_moving_part();
   JointEstimate joint;
   std::vector<double> angle_deg(n, 0.0);
   if (no_joint.empty()) {
@@ -715,6 +723,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
       refine_parts_together(samples, r, together, &T_ref_from_base, &T_ref_from_moving);
     }
+    measure_moving_part();
     joint = estimate();
     // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
     const bool translates = joint.type == "prismatic";
@@ -731,13 +740,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       // How far the joint's pose of each scan moves the moving part from where the tracking
       // put it: the residual translation of its centroid and its rotation at the part's RMS
       // radius.
-      const PointCloud moving = part_points(scans[r].cloud, labels[r], kMoving);
-      double radius2 = 0;
-      for (const auto& p : moving.points) radius2 += (p - moving_centroid).squaredNorm();
-      const double rho = std::sqrt(radius2 / std::max<std::size_t>(1, moving.size()));
       std::vector<double> off(joint.translation_residual.size());
       for (std::size_t k = 0; k < off.size(); ++k)
-        off[k] = std::hypot(joint.translation_residual[k], rho * joint.rotation_residual_deg[k] * M_PI / 180.0);
+        off[k] = std::hypot(joint.translation_residual[k], moving_radius * joint.rotation_residual_deg[k] * M_PI / 180.0);
       // Poses the fit leaves out as outliers but within the match distance are apart from the
       // others by the statistics of the poses (whose spread can be far below what the surfaces
       // resolve), not lost; beyond it the tracking lost the part in that scan. A joint that
