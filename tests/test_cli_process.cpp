@@ -149,6 +149,15 @@ void expect_ground_truth(const std::string& scans, const std::string& out) {
     ASSERT_TRUE(estimated.count(s["file"])) << s["file"];
     EXPECT_NEAR(sign * estimated[s["file"]], s["joint_angle_deg"].get<double>(), 0.5) << s["file"];
   }
+  // Each part's fit to the other scans' points of it is at the sensor's noise (the residuals
+  // run along the surface normal, the noise along the ray: a little under to a little over
+  // sigma), not at the part's misalignment.
+  const double sigma = truth["sensor"]["noise_sigma"];
+  for (const auto& s : report["scans"])
+    for (const char* key : {"rms_base", "rms_moving"}) {
+      EXPECT_GT(s[key].get<double>(), 0.5 * sigma) << s["file"] << " " << key;
+      EXPECT_LT(s[key].get<double>(), 2.0 * sigma) << s["file"] << " " << key;
+    }
 }
 
 TEST_F(ProcessPliers, MatchesTheGroundTruth) {

@@ -814,9 +814,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     T_ref_from_moving = T_ref_from_base;
   }
   const std::vector<double> rms_base = part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-  const std::vector<double> rms_moving =
-      jr.has_axis ? part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads)
-                  : std::vector<double>(n, 0.0);
+  const std::vector<double> rms_moving =  // 0 without a joint: no point is the moving part's then
+      part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
 
   // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;
