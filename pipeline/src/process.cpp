@@ -129,6 +129,12 @@ std::vector<int> outward_order(int n, int r) {
   return order;
 }
 int towards_reference(int i, int r) { return i > r ? i - 1 : i + 1; }
+// The nearest scan towards the reference from i that is `kept` (the reference always is).
+int kept_towards_reference(int i, int r, const std::vector<char>& kept) {
+  int nb = towards_reference(i, r);
+  while (!kept[nb]) nb = towards_reference(nb, r);
+  return nb;
+}
 
 registration::TargetOptions target_options(int threads) {
   registration::TargetOptions o;
@@ -176,7 +182,6 @@ double matched_fraction(const PointCloud& source, const PreparedTarget& target,
 struct Fit {
   Eigen::Isometry3d T_target_from_source = Eigen::Isometry3d::Identity();
   double score = -1;  // matched_fraction
-  double rmse = 0;    // the ICP's inlier RMSE
 };
 
 // Soft overlap of `source` with the target at pose T: sum over source points of
@@ -189,6 +194,22 @@ double soft_overlap(const PointCloud& source, const PreparedTarget& target,
   return score;
 }
 
+// The centroid of a set of points and their RMS distance from it (zero for no points).
+struct Spread {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double rms_radius = 0;
+};
+Spread spread_of(const std::vector<Eigen::Vector3d>& points) {
+  Spread s;
+  if (points.empty()) return s;
+  for (const auto& p : points) s.centroid += p;
+  s.centroid /= static_cast<double>(points.size());
+  double radius2 = 0;
+  for (const auto& p : points) radius2 += (p - s.centroid).squaredNorm();
+  s.rms_radius = std::sqrt(radius2 / points.size());
+  return s;
+}
+
 // Pattern search (Hooke-Jeeves style: +-step along each of 3 translations and 3 rotations
 // about the source centroid, step halved when no move helps) for the pose of greatest
 // soft_overlap near T. The robust ICP drops pairs on the target's edge, so sliding along a
@@ -198,12 +219,9 @@ Eigen::Isometry3d maximise_overlap(const PointCloud& source, const PreparedTarge
                                    Eigen::Isometry3d T, double distance) {
   const PointCloud sample = subsample(source, kOverlapPoints);
   if (sample.size() == 0) return T;
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : sample.points) centroid += p;
-  centroid /= static_cast<double>(sample.size());
-  double radius2 = 0;
-  for (const auto& p : sample.points) radius2 += (p - centroid).squaredNorm();
-  const double radius = std::max(distance, std::sqrt(radius2 / sample.size()));
+  const Spread spread = spread_of(sample.points);
+  const Eigen::Vector3d& centroid = spread.centroid;
+  const double radius = std::max(distance, spread.rms_radius);
   double best = soft_overlap(sample, target, T, distance);
   double step = distance;  // translation; rotations by step / radius
   for (int evaluations = 0; step > kOverlapFinalStep * distance && evaluations < kMaxOverlapEvaluations;) {
@@ -249,7 +267,7 @@ Fit best_registration(const PointCloud& source, double source_noise, const Prepa
     for (int more = 0; more < kMaxRegistrationRestarts && !r.converged; ++more)
       r = registration::register_robust(source, target, r.T_target_from_source, options);
     return Fit{r.T_target_from_source,
-               matched_fraction(source, target, r.T_target_from_source, match_distance), r.inlier_rmse};
+               matched_fraction(source, target, r.T_target_from_source, match_distance)};
   };
   const double incoming = best.score;
   std::vector<Fit> fits(starts.size());
@@ -410,6 +428,11 @@ PartSamples part_samples(const PointCloud& cloud, const std::vector<std::int32_t
           subsample(part_points(cloud, labels, kMoving), kRefinementPoints)};
 }
 
+// Whether the estimate leaves pose k out as one it does not explain.
+bool is_outlier(const JointEstimate& joint, std::size_t k) {
+  return std::count(joint.outlier_poses.begin(), joint.outlier_poses.end(), static_cast<int>(k)) > 0;
+}
+
 // The screw family a selected joint type constrains the part poses by, if any.
 std::optional<ScrewFamily> screw_family(const std::string& type) {
   if (type == "revolute") return ScrewFamily::revolute;
@@ -497,8 +520,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     placed[r] = 1;
     std::vector<std::string> apart;
     for (int i : order) {
-      int nb = towards_reference(i, r);
-      while (!placed[nb]) nb = towards_reference(nb, r);  // skip scans left out
+      const int nb = kept_towards_reference(i, r, placed);  // skip scans left out
       if (nb != towards_reference(i, r)) links[i] = link(i, nb);
       if (links[i].score < kMinOverlapFraction) {
         apart.push_back(scans[i].file + " (" + fmt(100 * std::max(0.0, links[i].score), 0) +
@@ -595,11 +617,6 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     // scans' starts.
     std::vector<char> found(n, 0);
     found[r] = 1;
-    auto found_towards_reference = [&](int i) {
-      int nb = towards_reference(i, r);
-      while (!found[nb]) nb = towards_reference(nb, r);
-      return nb;
-    };
     std::string not_found;
     int not_found_count = 0;
     for (int i : outward_order(n, r)) {
@@ -608,11 +625,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
           subsample(part_points(scans[i].cloud, labels[i], kMoving), kRegistrationPoints);
       // Starts: no joint motion, the neighbour's joint motion, and the neighbour's extrapolated
       // by its own step (even angle steps). D = T_ref_from_moving * T_ref_from_base^-1.
-      const int nb = found_towards_reference(i);
+      const int nb = kept_towards_reference(i, r, found);
       const Eigen::Isometry3d D_nb = T_ref_from_moving[nb] * T_ref_from_base[nb].inverse();
       std::vector<Eigen::Isometry3d> starts{T_ref_from_base[i], D_nb * T_ref_from_base[i]};
       if (nb != r) {
-        const int nb2 = found_towards_reference(nb);
+        const int nb2 = kept_towards_reference(nb, r, found);
         const Eigen::Isometry3d D_nb2 = T_ref_from_moving[nb2] * T_ref_from_base[nb2].inverse();
         starts.push_back(D_nb * D_nb2.inverse() * D_nb * T_ref_from_base[i]);
       } else {
@@ -661,18 +678,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   for (int i : order) report.scans.push_back(scans[i].file);
   // The reference scan's moving points under the current labels: their centroid (reference
   // frame; the estimate's reference point, SPEC's axis point nearest it) and RMS radius about it.
-  Eigen::Vector3d moving_centroid = Eigen::Vector3d::Zero();
-  double moving_radius = 0;
-  auto measure_moving_part = [&] {
-    const PointCloud moving = part_points(scans[r].cloud, labels[r], kMoving);
-    moving_centroid.setZero();
-    for (const auto& p : moving.points) moving_centroid += p;
-    moving_centroid /= static_cast<double>(std::max<std::size_t>(1, moving.size()));
-    double radius2 = 0;
-    for (const auto& p : moving.points) radius2 += (p - moving_centroid).squaredNorm();
-    moving_radius = std::sqrt(radius2 / std::max<std::size_t>(1, moving.size()));
-  };
-  measure_moving_part();
+  auto moving_spread = [&] { return spread_of(part_points(scans[r].cloud, labels[r], kMoving).points); };
+  Spread moving_part = moving_spread();
   JointEstimate joint;
   std::vector<double> angle_deg(n, 0.0);
   if (no_joint.empty()) {
@@ -683,7 +690,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
       }
       progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
-      return estimate_joint(poses, moving_centroid);
+      return estimate_joint(poses, moving_part.centroid);
     };
     joint = estimate();
     // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses
@@ -692,8 +699,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     // scan, for the estimate: its error bars need poses that scatter as the scans do.
     std::vector<int> explained;  // scans, the reference first
     for (std::size_t k = 0; k < order.size(); ++k)
-      if (!std::count(joint.outlier_poses.begin(), joint.outlier_poses.end(), static_cast<int>(k)))
-        explained.push_back(order[k]);
+      if (!is_outlier(joint, k)) explained.push_back(order[k]);
     const std::optional<ScrewFamily> family = screw_family(joint.type);
     JointRefinementOptions together;
     together.match_distance = match_distance;
@@ -723,7 +729,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
       refine_parts_together(samples, r, together, &T_ref_from_base, &T_ref_from_moving);
     }
-    measure_moving_part();
+    moving_part = moving_spread();
     joint = estimate();
     // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
     const bool translates = joint.type == "prismatic";
@@ -742,23 +748,23 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
       // radius.
       std::vector<double> off(joint.translation_residual.size());
       for (std::size_t k = 0; k < off.size(); ++k)
-        off[k] = std::hypot(joint.translation_residual[k], moving_radius * joint.rotation_residual_deg[k] * M_PI / 180.0);
+        off[k] = std::hypot(joint.translation_residual[k], moving_part.rms_radius * joint.rotation_residual_deg[k] * M_PI / 180.0);
       // Poses the fit leaves out as outliers but within the match distance are apart from the
       // others by the statistics of the poses (whose spread can be far below what the surfaces
       // resolve), not lost; beyond it the tracking lost the part in that scan. A joint that
       // leaves kMaxOutlierPoseFraction of the scans lost fits the few it keeps (a helical or
       // cylindrical joint fits almost any 3 or 4 poses), not the object.
       std::string outliers, lost;
-      std::size_t lost_count = 0;
-      for (int k : joint.outlier_poses) {
+      std::size_t lost_count = 0, inliers = 0;
+      double sum2 = 0;
+      for (std::size_t k = 0; k < off.size(); ++k) {
+        if (!is_outlier(joint, k)) {
+          sum2 += off[k] * off[k], ++inliers;
+          continue;
+        }
         outliers += (outliers.empty() ? "" : ", ") + scans[order[k]].file;
         if (off[k] > match_distance) lost += (lost.empty() ? "" : ", ") + scans[order[k]].file, ++lost_count;
       }
-      double sum2 = 0;
-      std::size_t inliers = 0;
-      for (std::size_t k = 0; k < off.size(); ++k)
-        if (!std::count(joint.outlier_poses.begin(), joint.outlier_poses.end(), static_cast<int>(k)))
-          sum2 += off[k] * off[k], ++inliers;
       const double residual = inliers ? std::sqrt(sum2 / inliers) : 0.0;
       if (lost_count >= kMaxOutlierPoseFraction * order.size()) {
         no_joint = "no joint explains the part poses: the best fit (" + joint.type + ") puts the moving part of " +
