@@ -1,14 +1,18 @@
 # A folder of scans -> joint, part meshes, axis overlay, labels, poses (`jointscan process`).
 add_library(jointscan_pipeline
+  src/base_chain.cpp
   src/greedy_mesh.cpp
   src/joint_estimate.cpp
   src/joint_refinement.cpp
   src/mesh.cpp
   src/output_folder.cpp
+  src/part_alignment.cpp
+  src/part_tracking.cpp
   src/process.cpp
   src/progress.cpp
   src/report.cpp
   src/scan_folder.cpp
+  src/scan_points.cpp
 )
 target_include_directories(jointscan_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(jointscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -1,0 +1,49 @@
+#pragma once
+// Stage 5 of `jointscan process` (process.hpp): the moving part tracked across the scans, and
+// each part's poses refined against the other scans' points of it. Internal to the pipeline
+// library.
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "jointscan/pipeline/progress.hpp"
+#include "jointscan/segmentation/motion_segmentation.hpp"
+#include "scan_points.hpp"
+
+namespace jointscan::pipeline {
+
+// At least this fraction of the scans with their moving part lost (not found by the tracking,
+// or put off its tracked pose by the joint by more than the match distance): no joint.
+constexpr double kMaxOutlierPoseFraction = 0.25;
+
+// The moving part's pose in every scan (*T_ref_from_moving_out, set where the part is found,
+// the reference's to the identity): robust ICP of each scan's moving points (outward from the
+// reference) against the model merged from the scans before it, started from no joint
+// motion, from the neighbour's joint motion and from that extrapolated by its own step, and
+// for the reference's neighbours from turns about the parts' line of contact (contact_turns).
+// A scan whose moving points the best start puts less than kMinOverlapFraction on the model
+// shows a surface of the part the others do not (a door seen from its inside once it opened
+// past the sensor's line of sight): not found, kept out of the model and of later scans'
+// starts, and named in a warning. Returns why there is no joint (the part not found in
+// kMaxOutlierPoseFraction of the scans), or "".
+std::string track_moving_part(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int r,
+                              const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,
+                              double match_distance, int threads, const Progress& progress,
+                              std::vector<Eigen::Isometry3d>* T_ref_from_moving_out,
+                              std::vector<std::string>* warnings);
+
+// The refinement after the tracking: scan i's points of one part registered to its leave-one-out model
+// of the part. The gauge is fixed afterwards so that the reference's pose is the identity: the
+// part model frame is the reference scan's frame.
+void refine_part_poses(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, std::int32_t part,
+                       int r, int threads, double match_distance,
+                       std::vector<Eigen::Isometry3d>* T_ref_from_scan);
+
+// Per scan, how well its final pose puts its points of a part on the other scans' points of
+// it: the RMS point-to-plane distance (the nearest model point's normal) over the points within
+// the match distance of the leave-one-out model; 0 for a scan without such points.
+std::vector<double> part_fit_rms(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, std::int32_t part,
+                                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance,
+                                 int threads);
+
+}  // namespace jointscan::pipeline
