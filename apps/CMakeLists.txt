@@ -36,4 +36,9 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   # The whole scan-to-joint pipeline on 8 simulated scans (issue 6's speed target).
   add_executable(bench_process bench_process.cpp)
   target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
+  # How often the pipeline meets issue 6's figures over seeds of the testdata simulations.
+  add_executable(bench_process_accuracy bench_process_accuracy.cpp)
+  target_link_libraries(bench_process_accuracy PRIVATE jointscan_simulation)
+  target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  add_dependencies(bench_process_accuracy jointscan)
 endif()

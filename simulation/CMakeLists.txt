@@ -1,5 +1,6 @@
 # Synthetic range scans of articulated objects with exact ground truth (tests, demos, planning).
-# Depends on estimation (rotation helpers) and io (PLY) only, nothing of the pipeline.
+# Depends on estimation (rotation helpers) and io (PLY) only, nothing of the pipeline (whose
+# outputs process_score reads from their files, as a user would).
 add_library(jointscan_simulation
   src/triangle_mesh.cpp
   src/ray_caster.cpp
@@ -7,6 +8,7 @@ add_library(jointscan_simulation
   src/builtin_objects.cpp
   src/range_sensor.cpp
   src/scan_session.cpp
+  src/process_score.cpp
 )
 target_include_directories(jointscan_simulation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jointscan_simulation

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <nlohmann/json.hpp>
 
 #include "jointscan/estimation/rotation.hpp"
 #include "jointscan/io/ply.hpp"
+#include "jointscan/simulation/process_score.hpp"
 #include "test_helpers.hpp"
 
 namespace {
@@ -100,58 +100,25 @@ TEST_F(ProcessPliers, AxisWithinThePaperHardCaseTolerance) {
               truth["scans"].back()["joint_angle_deg"].get<double>(), 1.5);
 }
 
-// Issue 6 acceptance against the simulator's ground truth: axis direction within 0.5 deg,
-// axis position (distance from the true axis point to the estimated line) within 0.5% of the
-// object's bounding-box diagonal, every scan's joint angle within 0.5 deg, and the share of
-// points with a true part label (0, 1) that the pipeline labels as that part. Parts are matched
-// by majority (SPEC's base is the part the scans agree on most, which need not be the
-// simulator's base); swapping the parts turns every joint angle around.
+// Issue 6 acceptance against the simulator's ground truth (process_score.hpp): axis direction
+// within 0.5 deg, axis position within 0.5% of the object's bounding-box diagonal, every scan's
+// joint angle within 0.5 deg, and 97% of the points with a true part label labelled as that part.
 void expect_ground_truth(const std::string& scans, const std::string& out) {
-  const json truth = read_json(fs::path(scans) / "ground_truth.json");
-  const json report = read_json(fs::path(out) / "report.json");
-  // Labels: counts[true][estimated] over every scan.
-  std::size_t counts[2][3] = {};
-  Eigen::AlignedBox3d box;
-  for (const auto& s : truth["scans"]) {
-    const std::string file = s["file"];
-    const auto input = jointscan::read_ply((fs::path(scans) / file).string());
-    const auto labelled = jointscan::read_ply((fs::path(out) / "labels" / file).string());
-    ASSERT_EQ(labelled.labels.size(), input.labels.size()) << file;
-    for (std::size_t k = 0; k < input.labels.size(); ++k) {
-      const int t = input.labels[k], e = labelled.labels[k];
-      if (t != 0 && t != 1) continue;
-      ++counts[t][e];
-      if (file == truth["reference_file"]) box.extend(input.points[k]);
-    }
-  }
-  const bool swapped = counts[0][1] + counts[1][0] > counts[0][0] + counts[1][1];
-  const std::size_t right = swapped ? counts[0][1] + counts[1][0] : counts[0][0] + counts[1][1];
-  std::size_t total = 0;
-  for (const auto& row : counts)
-    for (std::size_t c : row) total += c;
-  const double label_accuracy = static_cast<double>(right) / total;
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(scans, out);
   // Issue 6's figure (pliers 97.7%: what is left is mostly the rivet, which turns about its own
   // axis and touches only the moving half's boss, so no motion or geometry assigns it; cabinet
   // 98.1%).
-  EXPECT_GE(label_accuracy, 0.97) << scans;
-
-  const Eigen::Vector3d axis = vec(report["joint"]["axis"]).normalized();
-  const Eigen::Vector3d true_axis = vec(truth["axis_dir"]).normalized();
-  EXPECT_LE(jointscan::line_angle_deg(axis, true_axis), 0.5);
-  const Eigen::Vector3d d = vec(truth["axis_point"]) - vec(report["joint"]["point"]);
-  const double position_error = (d - d.dot(axis) * axis).norm();
-  EXPECT_LE(position_error, 0.005 * box.diagonal().norm());
-
-  const double sign = (axis.dot(true_axis) > 0 ? 1.0 : -1.0) * (swapped ? -1.0 : 1.0);
-  std::map<std::string, double> estimated;
-  for (const auto& s : report["scans"]) estimated[s["file"]] = s["joint_angle_deg"].get<double>();
-  for (const auto& s : truth["scans"]) {
-    ASSERT_TRUE(estimated.count(s["file"])) << s["file"];
-    EXPECT_NEAR(sign * estimated[s["file"]], s["joint_angle_deg"].get<double>(), 0.5) << s["file"];
-  }
+  EXPECT_GE(score.label_accuracy, 0.97) << scans;
+  ASSERT_TRUE(score.has_axis) << scans << ": " << score.type;
+  EXPECT_LE(score.axis_error_deg, 0.5);
+  EXPECT_LE(score.position_error_fraction, 0.005);
+  for (const auto& [file, error] : score.angle_errors_deg) EXPECT_LE(error, 0.5) << file;
+  EXPECT_TRUE(jointscan::sim::meets(score));
   // Each part's fit to the other scans' points of it is at the sensor's noise (the residuals
   // run along the surface normal, the noise along the ray: a little under to a little over
   // sigma), not at the part's misalignment.
+  const json truth = read_json(fs::path(scans) / "ground_truth.json");
+  const json report = read_json(fs::path(out) / "report.json");
   const double sigma = truth["sensor"]["noise_sigma"];
   for (const auto& s : report["scans"])
     for (const char* key : {"rms_base", "rms_moving"}) {

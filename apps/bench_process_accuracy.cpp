@@ -1,0 +1,117 @@
+// How often `jointscan process` meets issue 6's figures: each testdata set's simulation
+// (testdata/README.md: the same `jointscan simulate` command) with seeds 1..N, every set
+// processed and scored against its ground truth (simulation/process_score.hpp), one line per
+// set and the share that meets. testdata/ holds seed 1 only, and one set cannot tell a method
+// that holds from one that happens to land in the right basin there.
+//
+// usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]
+// (--keep leaves the simulated sets and outputs in the temporary folder it prints.)
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "jointscan/simulation/process_score.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SimulatedSet {
+  std::string object;
+  std::string simulate_options;  // testdata/README.md's command for this set, without seed and folder
+};
+
+const std::vector<SimulatedSet> kSets = {
+    {"pliers", "--object builtin:pliers --scans 8 --reposition --reposition-deg 15 --width 400 --height 300"},
+    {"cabinet", "--object builtin:cabinet --angles 0,18,36,54,72,90 --reposition --reposition-deg 15 "
+                "--width 240 --height 180"},
+};
+
+int run(const std::string& args, const fs::path& log) {
+  const std::string cmd = std::string("\"") + JOINTSCAN_EXE + "\" " + args + " >\"" + log.string() + "\" 2>&1";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void usage() {
+  std::cerr << "usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int seeds = 8, threads = 2;
+  std::string which = "all";
+  bool keep = false;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--keep") {
+      keep = true;
+    } else if ((arg == "--seeds" || arg == "--object" || arg == "--threads") && a + 1 < argc) {
+      const std::string value = argv[++a];
+      if (arg == "--object") which = value;
+      else if (arg == "--seeds") seeds = std::atoi(value.c_str());
+      else threads = std::atoi(value.c_str());
+    } else {
+      usage();
+      return 2;
+    }
+  }
+  if (seeds < 1 || threads < 1 || (which != "all" && which != "pliers" && which != "cabinet")) {
+    usage();
+    return 2;
+  }
+  const fs::path root = fs::temp_directory_path() / ("bench_process_accuracy_" + std::to_string(::getpid()));
+  fs::create_directories(root);
+  std::printf("%-8s %4s %4s %8s %9s %9s %8s %8s  %s\n", "object", "seed", "exit", "axis_deg", "position%",
+              "angle_deg", "labels%", "wall_s", "meets");
+  for (const SimulatedSet& set : kSets) {
+    if (which != "all" && which != set.object) continue;
+    int met = 0, results = 0;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const fs::path scans = root / (set.object + "_" + std::to_string(seed)), out = scans.string() + "_out";
+      if (run("simulate " + set.simulate_options + " --seed " + std::to_string(seed) + " -o \"" + scans.string() + "\"",
+              root / "simulate.log") != 0) {
+        std::cerr << "bench_process_accuracy: jointscan simulate failed, see " << (root / "simulate.log") << "\n";
+        return 1;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      const int exit_code = run("process \"" + scans.string() + "\" -o \"" + out.string() + "\" --quiet --threads " +
+                                    std::to_string(threads),
+                                scans.string() + "_process.log");
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      jointscan::sim::ProcessScore score;
+      bool scored = false;
+      try {
+        score = jointscan::sim::score_process_output(scans.string(), out.string());
+        scored = true;
+      } catch (const std::exception& e) {
+        std::cerr << "bench_process_accuracy: " << e.what() << "\n";
+      }
+      const bool ok = scored && jointscan::sim::meets(score);
+      met += ok;
+      results += scored && score.has_axis;
+      if (scored && score.has_axis)
+        std::printf("%-8s %4d %4d %8.3f %9.3f %9.3f %8.2f %8.1f  %s\n", set.object.c_str(), seed, exit_code,
+                    score.axis_error_deg, 100 * score.position_error_fraction, score.max_angle_error_deg,
+                    100 * score.label_accuracy, wall, ok ? "yes" : "no");
+      else
+        std::printf("%-8s %4d %4d %8s %9s %9s %8.2f %8.1f  no (%s)\n", set.object.c_str(), seed, exit_code, "-", "-",
+                    "-", scored ? 100 * score.label_accuracy : 0.0, wall, scored ? score.type.c_str() : "no output");
+      std::fflush(stdout);
+    }
+    std::printf("%-8s meets issue 6's figures in %d of %d seeds (%d with an axis)\n", set.object.c_str(), met, seeds,
+                results);
+  }
+  if (keep)
+    std::cout << "sets and outputs kept in " << root << "\n";
+  else
+    fs::remove_all(root);
+  return 0;
+}

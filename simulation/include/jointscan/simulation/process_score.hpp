@@ -1,0 +1,44 @@
+#pragma once
+// A `jointscan process` output folder scored against the simulator's ground truth of the scan
+// folder it came from (ground_truth.json, the scans' `label` property): issue 6's figures.
+//
+// Axis direction error: the angle between the true and the estimated axis line. Axis position
+// error: the distance from the true axis point (the one nearest the reference scan's moving
+// points, as SPEC's `point`) to the estimated axis line, as a fraction of the diagonal of the
+// bounding box of the reference scan's object points. Joint-angle error: per scan, the
+// estimated angle against the true one, both relative to the reference. Labels: the share of
+// the points with a true part label (0 base, 1 moving) that the output labels as that part.
+// The parts are matched by majority over all scans: SPEC's base is the part the scans agree on
+// most, which need not be the simulator's base; swapping the parts or reversing the axis turns
+// every joint angle around.
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace jointscan::sim {
+
+struct ProcessScore {
+  std::string type;                   // report.json joint type ("rigid": no axis, no angles)
+  bool has_axis = false;
+  double axis_error_deg = 0;          // when has_axis
+  double position_error = 0;          // when has_axis: in the scans' units
+  double position_error_fraction = 0; // position_error / object_diagonal
+  double object_diagonal = 0;
+  std::vector<std::pair<std::string, double>> angle_errors_deg;  // per scan, when has_axis
+  double max_angle_error_deg = 0;
+  double label_accuracy = 0;          // 0..1
+  bool parts_swapped = false;         // the output's base is the simulator's moving part
+};
+
+// Issue 6's tolerances (axis 0.5 deg, position 0.5% of the diagonal, every angle 0.5 deg,
+// 97% of the labels).
+struct ProcessTolerances {
+  double axis_deg = 0.5, position_fraction = 0.005, angle_deg = 0.5, label_accuracy = 0.97;
+};
+bool meets(const ProcessScore& score, const ProcessTolerances& tolerances = {});
+
+// Reads SCAN_DIR/ground_truth.json and its scans, OUT_DIR/report.json and OUT_DIR/labels/.
+// Throws std::runtime_error naming the file when one is missing or does not parse.
+ProcessScore score_process_output(const std::string& scan_dir, const std::string& out_dir);
+
+}  // namespace jointscan::sim

@@ -1,0 +1,96 @@
+#include "jointscan/simulation/process_score.hpp"
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/io/ply.hpp"
+
+namespace jointscan::sim {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json read_json(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open");
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    throw std::runtime_error(path.string() + ": " + e.what());
+  }
+}
+
+Eigen::Vector3d vec(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
+
+}  // namespace
+
+bool meets(const ProcessScore& s, const ProcessTolerances& t) {
+  return s.has_axis && s.axis_error_deg <= t.axis_deg && s.position_error_fraction <= t.position_fraction &&
+         s.max_angle_error_deg <= t.angle_deg && s.label_accuracy >= t.label_accuracy;
+}
+
+ProcessScore score_process_output(const std::string& scan_dir, const std::string& out_dir) {
+  const json truth = read_json(fs::path(scan_dir) / "ground_truth.json");
+  const json report = read_json(fs::path(out_dir) / "report.json");
+  ProcessScore score;
+
+  // Labels: counts[true][output] over every scan; the box of the reference's object points.
+  std::size_t counts[2][3] = {};
+  Eigen::AlignedBox3d box;
+  for (const auto& s : truth.at("scans")) {
+    const std::string file = s.at("file");
+    const PointCloud input = read_ply((fs::path(scan_dir) / file).string());
+    const PointCloud labelled = read_ply((fs::path(out_dir) / "labels" / file).string());
+    if (labelled.labels.size() != input.labels.size())
+      throw std::runtime_error((fs::path(out_dir) / "labels" / file).string() + ": " +
+                               std::to_string(labelled.labels.size()) + " labels for " +
+                               std::to_string(input.labels.size()) + " scan points");
+    for (std::size_t k = 0; k < input.labels.size(); ++k) {
+      const int t = input.labels[k], e = labelled.labels[k];
+      if (t != 0 && t != 1) continue;
+      if (e >= 0 && e <= 2) ++counts[t][e];
+      if (file == truth.at("reference_file")) box.extend(input.points[k]);
+    }
+  }
+  score.parts_swapped = counts[0][1] + counts[1][0] > counts[0][0] + counts[1][1];
+  const std::size_t right = score.parts_swapped ? counts[0][1] + counts[1][0] : counts[0][0] + counts[1][1];
+  std::size_t total = 0;
+  for (const auto& row : counts)
+    for (std::size_t c : row) total += c;
+  score.label_accuracy = total ? static_cast<double>(right) / total : 0.0;
+  score.object_diagonal = box.isEmpty() ? 0.0 : box.diagonal().norm();
+
+  const json& joint = report.at("joint");
+  score.type = joint.at("type");
+  score.has_axis = joint.contains("axis") && joint.at("axis").is_array();
+  if (!score.has_axis) return score;
+  const Eigen::Vector3d axis = vec(joint.at("axis")).normalized();
+  const Eigen::Vector3d true_axis = vec(truth.at("axis_dir")).normalized();
+  score.axis_error_deg = line_angle_deg(axis, true_axis);
+  const Eigen::Vector3d d = vec(truth.at("axis_point")) - vec(joint.at("point"));
+  score.position_error = (d - d.dot(axis) * axis).norm();
+  score.position_error_fraction = score.object_diagonal > 0 ? score.position_error / score.object_diagonal : 0.0;
+
+  const double sign = (axis.dot(true_axis) > 0 ? 1.0 : -1.0) * (score.parts_swapped ? -1.0 : 1.0);
+  std::map<std::string, double> estimated;
+  for (const auto& s : report.at("scans")) estimated[s.at("file")] = s.at("joint_angle_deg").get<double>();
+  for (const auto& s : truth.at("scans")) {
+    const std::string file = s.at("file");
+    const auto found = estimated.find(file);
+    if (found == estimated.end())
+      throw std::runtime_error((fs::path(out_dir) / "report.json").string() + ": no scan " + file);
+    const double error = std::abs(sign * found->second - s.at("joint_angle_deg").get<double>());
+    score.angle_errors_deg.emplace_back(file, error);
+    score.max_angle_error_deg = std::max(score.max_angle_error_deg, error);
+  }
+  return score;
+}
+
+}  // namespace jointscan::sim
