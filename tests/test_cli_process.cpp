@@ -143,6 +143,30 @@ TEST(ProcessCabinet, MatchesTheGroundTruth) {
   expect_ground_truth(scans, out);
 }
 
+// The cabinet simulated with seed 12 (testdata/README.md's cabinet command): the chain from the
+// reference (door closed, flush with the frame) slides the door so that the joint from it leaves
+// a part 2.3 noise sigmas off the other scans' points of it; that is rejected, and the chain
+// rooted at the middle scan meets every figure. (From the reference alone this set gave a joint
+// with one scan's angle 170 deg off.)
+TEST(ProcessCabinet, AFailedChainIsRejectedAndRootedElsewhere) {
+  TempDir dir("process_cabinet_seed12");
+  const std::string scans = (dir.path() / "scans").string(), out = (dir.path() / "out").string();
+  const auto simulated = run_jointscan(
+      "simulate --object builtin:cabinet --angles 0,18,36,54,72,90 --reposition --reposition-deg 15 "
+      "--width 240 --height 180 --seed 12 -o \"" + scans + "\"");
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  const auto result = run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  EXPECT_NE(result.err.find("no result from the chain rooted at scan_00.ply (the part poses do not put the parts"),
+            std::string::npos) << result.err;
+  const json report = read_json(fs::path(out) / "report.json");
+  ASSERT_FALSE(report["warnings"].empty());
+  EXPECT_EQ(report["warnings"][0].get<std::string>().rfind("scans aligned along a chain rooted at scan_02.ply", 0), 0u)
+      << report["warnings"][0];
+  EXPECT_EQ(report["input"]["reference"], "scan_00.ply");
+  expect_ground_truth(scans, out);
+}
+
 TEST(ProcessBadInput, EmptyFolder) {
   TempDir dir("process_empty");
   fs::create_directories(dir.path() / "scans");

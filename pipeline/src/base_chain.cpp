@@ -6,13 +6,10 @@
 
 namespace jointscan::pipeline {
 
-std::vector<Eigen::Isometry3d> align_base_chain(std::vector<Scan>* scans_in_out, int* reference, double spacing,
-                                                double match_distance, int threads, const Progress& progress,
-                                                std::vector<std::string>* warnings) {
-  std::vector<Scan>& scans = *scans_in_out;
-  int& r = *reference;
+BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */, double spacing, double match_distance,
+                           int threads, const Progress& progress, std::vector<std::string>* warnings) {
   const int n = static_cast<int>(scans.size());
-  std::vector<Eigen::Isometry3d> T_ref_from_base(n, Eigen::Isometry3d::Identity());
+  std::vector<Eigen::Isometry3d> T_root_from_base(n, Eigen::Isometry3d::Identity());
   std::vector<PreparedTarget> targets;
   targets.reserve(n);
   for (int i = 0; i < n; ++i) targets.emplace_back(scans[i].cloud, target_options(threads));
@@ -61,7 +58,7 @@ std::vector<Eigen::Isometry3d> align_base_chain(std::vector<Scan>* scans_in_out,
       Fit fit = best_registration(source, scans[i].noise, part, {T_nb_from_i}, match_distance);
       if (nb != r) {
         const Fit via_reference = best_registration(
-            source, scans[i].noise, part, {T_ref_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
+            source, scans[i].noise, part, {T_root_from_base[nb].inverse() * direct[i].T_target_from_source}, match_distance);
         if (via_reference.score > fit.score) fit = via_reference;
       }
       // A link that leaves most of nb's chained points unexplained followed the other part:
@@ -78,7 +75,7 @@ std::vector<Eigen::Isometry3d> align_base_chain(std::vector<Scan>* scans_in_out,
     } else {
       on_chain[i] = points_on(scans[i].cloud, targets[nb], T_nb_from_i, match_distance);
     }
-    T_ref_from_base[i] = T_ref_from_base[nb] * T_nb_from_i;
+    T_root_from_base[i] = T_root_from_base[nb] * T_nb_from_i;
   }
   if (!apart.empty()) {
     std::string list;
@@ -88,18 +85,8 @@ std::vector<Eigen::Isometry3d> align_base_chain(std::vector<Scan>* scans_in_out,
     const std::string w = "skipped scans that do not overlap their neighbouring scan: " + list;
     progress.warn(w);
     warnings->push_back(w);
-    std::vector<Scan> kept;
-    std::vector<Eigen::Isometry3d> kept_base;
-    for (int i = 0; i < n; ++i) {
-      if (!placed[i]) continue;
-      if (i == r) r = static_cast<int>(kept.size());
-      kept.push_back(std::move(scans[i]));
-      kept_base.push_back(T_ref_from_base[i]);
-    }
-    scans = std::move(kept);
-    T_ref_from_base = std::move(kept_base);
   }
-  return T_ref_from_base;
+  return {T_root_from_base, placed};
 }
 
 }  // namespace jointscan::pipeline

@@ -34,11 +34,11 @@ PointCloud leave_one_out_model(const std::vector<PointCloud>& parts,
 
 }  // namespace
 
-std::string track_moving_part(const std::vector<Scan>& scans, const ScanLabels& labels, int r,
-                              const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,
-                              double match_distance, int threads, const Progress& progress,
-                              std::vector<Eigen::Isometry3d>* T_ref_from_moving_out,
-                              std::vector<std::string>* warnings) {
+TrackedPart track_moving_part(const std::vector<Scan>& scans, const ScanLabels& labels, int r,
+                            const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,
+                            double match_distance, int threads, const Progress& progress,
+                            std::vector<Eigen::Isometry3d>* T_ref_from_moving_out,
+                            std::vector<std::string>* warnings) {
   std::vector<Eigen::Isometry3d>& T_ref_from_moving = *T_ref_from_moving_out;
   const int n = static_cast<int>(scans.size());
   PointCloud model = subsample(part_points(scans[r].cloud, labels[r], kMoving), kRegistrationPoints);
@@ -82,17 +82,17 @@ std::string track_moving_part(const std::vector<Scan>& scans, const ScanLabels& 
     append_points(model, moving, T_ref_from_moving[i]);
   }
   if (not_found_count >= kMaxOutlierPoseFraction * n)
-    return "the moving part was not found in " + std::to_string(not_found_count) + " of " + std::to_string(n) +
+    return {found, "the moving part was not found in " + std::to_string(not_found_count) + " of " + std::to_string(n) +
            " scans, " + not_found + " of their moving points on the other scans' moving part: they show a "
            "side of it that the others do not (e.g. a door seen from its inside once opened past the sensor's "
-           "line of sight), or the segmentation failed there";
+           "line of sight), or the segmentation failed there"};
   if (!not_found.empty()) {
     const std::string w = "the moving part was not found in " + not_found +
                           " of their moving points on the other scans' moving part; left to the joint estimate";
     progress.warn(w);
     warnings->push_back(w);
   }
-  return "";
+  return {found, ""};
 }
 
 void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,

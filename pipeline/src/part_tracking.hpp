@@ -24,13 +24,16 @@ constexpr double kMaxOutlierPoseFraction = 0.25;
 // A scan whose moving points the best start puts less than kMinOverlapFraction on the model
 // shows a surface of the part the others do not (a door seen from its inside once it opened
 // past the sensor's line of sight): not found, kept out of the model and of later scans'
-// starts, and named in a warning. Returns why there is no joint (the part not found in
-// kMaxOutlierPoseFraction of the scans), or "".
-std::string track_moving_part(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int r,
-                              const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,
-                              double match_distance, int threads, const Progress& progress,
-                              std::vector<Eigen::Isometry3d>* T_ref_from_moving_out,
-                              std::vector<std::string>* warnings);
+// starts, and named in a warning.
+struct TrackedPart {
+  std::vector<char> found;  // per scan (the reference's is set)
+  std::string no_joint;     // why there is no joint (not found in kMaxOutlierPoseFraction of the scans), or ""
+};
+TrackedPart track_moving_part(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int r,
+                            const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,
+                            double match_distance, int threads, const Progress& progress,
+                            std::vector<Eigen::Isometry3d>* T_ref_from_moving_out,
+                            std::vector<std::string>* warnings);
 
 // The refinement after the tracking: scan i's points of one part registered to its leave-one-out model
 // of the part. The gauge is fixed afterwards so that the reference's pose is the identity: the

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "jointscan/errors.hpp"
 #include "jointscan/pipeline/joint_estimate.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/pipeline/mesh.hpp"
@@ -40,6 +41,11 @@ constexpr double kMaxJointResidualMatches = 1.0;
 // of the reference scan's bounding-box diagonal) is no result: a helical or cylindrical joint
 // fits the poses of a failed tracking with an axis anywhere (good tracking: under 1%).
 constexpr double kMaxAxisPointSigmaFraction = 0.05;
+// A scan whose part lies farther from the other scans' points of it than this many sensor-noise
+// sigmas (RMS, part_fit_rms) has its part poses wrong: no joint from them.
+constexpr double kMaxFitRmsNoise = 2.0;
+// Chain roots tried after the reference when the part tracking fails (other_chain_roots).
+constexpr std::size_t kMaxOtherChainRoots = 3;
 // The joint refinement's points per part and scan (joint_refinement.hpp): it solves for all
 // scans' poses at once, and half the registration's points per part fix them as well.
 constexpr std::size_t kRefinementPoints = kRegistrationPoints / 2;
@@ -134,19 +140,23 @@ ProcessOutputs part_outputs(const std::vector<Scan>& scans, const ScanLabels& la
 // point the poses do not fix. The outliers of a joint it keeps are named in a warning. The
 // estimate's poses are those of scans `order`; `moving_part` is the spread of the reference's
 // moving points.
-std::string joint_rejection(const JointEstimate& joint, const Spread& moving_part, const std::vector<Scan>& scans,
-                            int r, const std::vector<int>& order, double match_distance, const Progress& progress,
-                            std::vector<std::string>* warnings) {
+struct Rejection {
+  std::string reason;            // "" when the joint stands
+  bool tracking_failed = false;  // the reason is a failed part tracking (another chain root may do)
+};
+Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part, const std::vector<Scan>& scans,
+                          int r, const std::vector<int>& order, double match_distance, const Progress& progress,
+                          std::vector<std::string>* warnings) {
   // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
   const bool translates = joint.type == "prismatic";
   const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
   if (!joint.determined)
-    return "no joint motion: a rigid motion explains the part poses as well as any joint "
+    return {"no joint motion: a rigid motion explains the part poses as well as any joint "
            "(the moving part turns by " + fmt(joint.angle_range_deg) +
-           " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)";
+           " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)"};
   if (!translates && joint.angle_range_deg < no_motion_deg)
-    return "no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
-           " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)";
+    return {"no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
+           " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)"};
   // How far the joint's pose of each scan moves the moving part from where the tracking
   // put it: the residual translation of its centroid and its rotation at the part's RMS
   // radius.
@@ -171,13 +181,13 @@ std::string joint_rejection(const JointEstimate& joint, const Spread& moving_par
   }
   const double residual = inliers ? std::sqrt(sum2 / inliers) : 0.0;
   if (lost_count >= kMaxOutlierPoseFraction * order.size())
-    return "no joint explains the part poses: the best fit (" + joint.type + ") puts the moving part of " +
+    return {"no joint explains the part poses: the best fit (" + joint.type + ") puts the moving part of " +
            std::to_string(lost_count) + " of " + std::to_string(order.size()) + " scans (" + lost +
-           ") farther than " + fmt(match_distance, 6) + " from where its tracking put it, the part tracking failed";
+           ") farther than " + fmt(match_distance, 6) + " from where its tracking put it, the part tracking failed", true};
   if (residual > kMaxJointResidualMatches * match_distance)
-    return "no joint explains the part poses: the best fit (" + joint.type + ") moves the moving part by " +
+    return {"no joint explains the part poses: the best fit (" + joint.type + ") moves the moving part by " +
            fmt(residual, 6) + " (RMS over the scans) from where its tracking put it, more than the " +
-           fmt(match_distance, 6) + " within which points count as on one surface; the part tracking failed";
+           fmt(match_distance, 6) + " within which points count as on one surface; the part tracking failed", true};
   if (!outliers.empty()) {
     const std::string w = "the joint does not explain the part poses of " + outliers +
                           " (outliers, left out of the estimate)";
@@ -189,58 +199,52 @@ std::string joint_rejection(const JointEstimate& joint, const Spread& moving_par
     for (const auto& p : scans[r].cloud.points) box.extend(p);
     const double size = box.diagonal().norm();
     if (!(joint.uncertainty_center <= kMaxAxisPointSigmaFraction * size))
-      return "the part poses do not determine the joint: the " + joint.type +
+      return {"the part poses do not determine the joint: the " + joint.type +
              " axis's position is uncertain by " + fmt(joint.uncertainty_center, 6) + " (1 sigma, " +
              fmt(100 * joint.uncertainty_center / size, 1) + "% of the object's size " +
-             fmt(size, 6) + "), the part tracking failed";
+             fmt(size, 6) + "), the part tracking failed", true};
   }
-  return "";
+  return {};
 }
 
-}  // namespace
-
-ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
-  const Progress progress(opt.quiet);
-  const int threads = std::max(1, opt.threads);
-  StagedFolder staged(opt.out_dir);  // fails early for an output folder that cannot be written
-
-  // 1. read
-  ScanFolder folder = read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress);
-  Report report;
-  report.version = opt.version;
-  report.folder = opt.scan_dir;
-  report.warnings = folder.warnings;
-  std::vector<Scan> scans(folder.files.size());
-  for (std::size_t i = 0; i < scans.size(); ++i) {
-    scans[i].file = folder.files[i];
-    scans[i].cloud = std::move(folder.clouds[i]);
+// Stages 3 to 6 (process.hpp) with the chain rooted at all[root], the results in the frame of
+// the reference scan all[reference].
+struct Analysis {
+  std::vector<Scan> scans;  // those the chain placed
+  int r = 0;                // the reference among them
+  double match_distance = 0;
+  ScanLabels labels;
+  std::vector<Eigen::Isometry3d> T_ref_from_base, T_ref_from_moving;
+  std::vector<int> order;   // the scans in the estimate's (and the report's) order, the reference first
+  JointEstimate joint;
+  std::vector<double> angle_deg;  // per scan
+  std::vector<double> rms_base, rms_moving;  // per scan, each part's fit (part_fit_rms) when the joint stands
+  std::string no_joint;     // why there is no joint, or ""
+  bool chain_failed = false;      // no_joint is a failed tracking, which a chain from another root may avoid
+  std::vector<std::string> warnings;
+};
+Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root, double spacing, double noise,
+                           int threads, const Progress& progress) {
+  Analysis a;
+  const double match_distance = a.match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
+  // 3. align every scan's dominant part onto the root (base_chain.hpp); the scans it places.
+  const BaseChain chain = align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
+  if (!chain.placed[reference]) {
+    a.no_joint = "the chain from " + all[root].file + " does not place the reference scan " + all[reference].file;
+    a.chain_failed = true;
+    return a;
   }
-  int r = folder.reference;
-
-  // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
-  progress.report("geometry", "normals and point spacing of " + std::to_string(scans.size()) + " scans");
-  segmentation::parallel_for(static_cast<int>(scans.size()), threads, [&](int i) {
-    Scan& s = scans[i];
-    s.spacing = registration::estimate_point_spacing(s.cloud.points);
-    const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
-                                                                Eigen::Vector3d::Zero(), 1);
-    s.cloud.normals = geometry.normals;
-    s.noise = geometry.noise_sigma;
-  });
-  std::vector<double> spacings, noises;
-  for (const auto& s : scans) {
-    spacings.push_back(s.spacing);
-    noises.push_back(s.noise);
+  std::vector<Scan>& scans = a.scans;
+  std::vector<Eigen::Isometry3d>& T_ref_from_base = a.T_ref_from_base;
+  int r = 0;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!chain.placed[i]) continue;
+    if (static_cast<int>(i) == reference) r = static_cast<int>(scans.size());
+    if (static_cast<int>(i) == root) root = static_cast<int>(scans.size());
+    scans.push_back(all[i]);
+    T_ref_from_base.push_back(chain.T_root_from_base[i]);  // the root's frame until stage 5 moves it
   }
-  std::nth_element(spacings.begin(), spacings.begin() + spacings.size() / 2, spacings.end());
-  std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
-  const double spacing = spacings[spacings.size() / 2];
-  const double noise = noises[noises.size() / 2];
-
-  // 3. align every scan's dominant part onto the reference (base_chain.hpp).
-  const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
-  std::vector<Eigen::Isometry3d> T_ref_from_base =
-      align_base_chain(&scans, &r, spacing, match_distance, threads, progress, &report.warnings);
+  a.r = r;
   const int n = static_cast<int>(scans.size());
 
   // 4. segment by differencing against every other scan.
@@ -251,26 +255,34 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   std::vector<segmentation::ScanGeometry> geometry(n);
   for (int i = 0; i < n; ++i) geometry[i] = {scans[i].cloud.points, scans[i].cloud.normals};
   const segmentation::MotionSegmenter segmenter(std::move(geometry), scale, threads);
-  ScanLabels labels = segmenter.label_from_base_alignment(T_ref_from_base);
+  ScanLabels& labels = a.labels;
+  labels = segmenter.label_from_base_alignment(T_ref_from_base);
 
   std::size_t total_points = 0, moving_points = 0;
   for (int i = 0; i < n; ++i) {
     total_points += labels[i].size();
     moving_points += count_label(labels[i], kMoving);
   }
-  std::string no_joint;
+  std::string& no_joint = a.no_joint;
   if (moving_points < kMinMovingFraction * total_points ||
-      count_label(labels[r], kMoving) < kMinScanPoints)
+      count_label(labels[root], kMoving) < kMinScanPoints)
     no_joint = "no second part found: " + fmt(100.0 * moving_points / total_points, 1) +
                "% of the points move relative to the base";
 
-  // 5. track the moving part across scans (part_tracking.hpp), then labels from the part poses.
-  std::vector<Eigen::Isometry3d> T_ref_from_moving = T_ref_from_base;
-  if (no_joint.empty())
-    no_joint = track_moving_part(scans, labels, r, T_ref_from_base, spacing, match_distance, threads, progress,
-                                 &T_ref_from_moving, &report.warnings);
+  // 5. track the moving part across scans from the root (part_tracking.hpp); then each part's
+  // poses refined on the other scans' points of that part, which also moves the gauge from the
+  // root to the reference (its poses become the identity), and labels from the poses.
+  std::vector<Eigen::Isometry3d>& T_ref_from_moving = a.T_ref_from_moving;
+  T_ref_from_moving = T_ref_from_base;
   if (no_joint.empty()) {
-    // Each part's poses refined on the other scans' points of that part, labels from them.
+    const TrackedPart tracked = track_moving_part(scans, labels, root, T_ref_from_base, spacing, match_distance,
+                                                  threads, progress, &T_ref_from_moving, &a.warnings);
+    no_joint = tracked.no_joint;
+    if (no_joint.empty() && !tracked.found[r])
+      no_joint = "the moving part tracked from " + scans[root].file + " was not found in the reference scan";
+    a.chain_failed = !no_joint.empty();
+  }
+  if (no_joint.empty()) {
     progress.report("refine", "part poses and labels");
     refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
     refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving);
@@ -278,17 +290,17 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   }
 
   // 6. the joint from the relative poses, the reference first.
-  report.reference = scans[r].file;
-  std::vector<int> order{r};
+  std::vector<int>& order = a.order;
+  order = {r};
   for (int i = 0; i < n; ++i)
     if (i != r) order.push_back(i);
-  for (int i : order) report.scans.push_back(scans[i].file);
   // The reference scan's moving points under the current labels: their centroid (reference
   // frame; the estimate's reference point, SPEC's axis point nearest it) and RMS radius about it.
   auto moving_spread = [&] { return spread_of(part_points(scans[r].cloud, labels[r], kMoving).points); };
   Spread moving_part = moving_spread();
-  JointEstimate joint;
-  std::vector<double> angle_deg(n, 0.0);
+  JointEstimate& joint = a.joint;
+  std::vector<double>& angle_deg = a.angle_deg;
+  angle_deg.assign(n, 0.0);
   if (no_joint.empty()) {
     auto estimate = [&] {
       std::vector<RigidPose> poses;
@@ -339,8 +351,130 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     moving_part = moving_spread();
     joint = estimate();
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
-    no_joint = joint_rejection(joint, moving_part, scans, r, order, match_distance, progress, &report.warnings);
+    const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, progress,
+                                                &a.warnings);
+    no_joint = rejection.reason;
+    a.chain_failed = rejection.tracking_failed;
   }
+  if (no_joint.empty()) {
+    // Under right part poses every scan's points of a part lie on the other scans' points of it
+    // to the sensor noise (0.5 to 2 sigma: the residuals run along the normal, the noise along
+    // the ray); a part slid along a surface it shares with the other part (a door flush with its
+    // frame) leaves more.
+    a.rms_base = part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+    a.rms_moving = part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
+    for (const auto* rms : {&a.rms_base, &a.rms_moving}) {
+      const auto worst = std::max_element(rms->begin(), rms->end());
+      if (*worst > kMaxFitRmsNoise * noise) {
+        no_joint = "the part poses do not put the parts on each other's scans: " + scans[worst - rms->begin()].file +
+                   "'s " + (rms == &a.rms_base ? "base" : "moving part") + " lies " + fmt(*worst / noise, 1) +
+                   " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(kMaxFitRmsNoise, 1) +
+                   " where the poses are right), the part tracking failed";
+        a.chain_failed = true;
+        break;
+      }
+    }
+  }
+  return a;
+}
+
+// The chain roots to try after the reference (analyse_from_root): the other scans, those
+// nearest the middle of the sequence first, at most kMaxOtherChainRoots. A chain rooted
+// mid-sequence has half the links to its ends, along which its slides add up, and does not
+// start from an end of the sweep, where a door closes flush with its frame and slides across
+// it at no cost (README: how often the pipeline meets issue 6's figures).
+std::vector<int> other_chain_roots(int n, int reference) {
+  std::vector<int> roots;
+  for (int i = 0; i < n; ++i)
+    if (i != reference) roots.push_back(i);
+  std::stable_sort(roots.begin(), roots.end(),
+                   [&](int a, int b) { return std::abs(2 * a - (n - 1)) < std::abs(2 * b - (n - 1)); });
+  if (roots.size() > kMaxOtherChainRoots) roots.resize(kMaxOtherChainRoots);
+  return roots;
+}
+
+}  // namespace
+
+ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
+  const Progress progress(opt.quiet);
+  const int threads = std::max(1, opt.threads);
+  StagedFolder staged(opt.out_dir);  // fails early for an output folder that cannot be written
+
+  // 1. read
+  ScanFolder folder = read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress);
+  Report report;
+  report.version = opt.version;
+  report.folder = opt.scan_dir;
+  report.warnings = folder.warnings;
+  std::vector<Scan> all_scans(folder.files.size());
+  for (std::size_t i = 0; i < all_scans.size(); ++i) {
+    all_scans[i].file = folder.files[i];
+    all_scans[i].cloud = std::move(folder.clouds[i]);
+  }
+  const int reference = folder.reference;
+
+  // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
+  progress.report("geometry", "normals and point spacing of " + std::to_string(all_scans.size()) + " scans");
+  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+    Scan& s = all_scans[i];
+    s.spacing = registration::estimate_point_spacing(s.cloud.points);
+    const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
+                                                                Eigen::Vector3d::Zero(), 1);
+    s.cloud.normals = geometry.normals;
+    s.noise = geometry.noise_sigma;
+  });
+  std::vector<double> spacings, noises;
+  for (const auto& s : all_scans) {
+    spacings.push_back(s.spacing);
+    noises.push_back(s.noise);
+  }
+  std::nth_element(spacings.begin(), spacings.begin() + spacings.size() / 2, spacings.end());
+  std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
+  const double spacing = spacings[spacings.size() / 2];
+  const double noise = noises[noises.size() / 2];
+
+  // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
+  // roots (other_chain_roots) until one does not.
+  Analysis chosen = analyse_from_root(all_scans, reference, reference, spacing, noise, threads, progress);
+  if (chosen.chain_failed) {
+    const std::string from_reference = chosen.no_joint;
+    std::string last_root = all_scans[reference].file, last_reason = from_reference, also_failed;
+    for (int root : other_chain_roots(static_cast<int>(all_scans.size()), reference)) {
+      progress.warn("no result from the chain rooted at " + last_root + " (" + last_reason + "); rooting it at " +
+                    all_scans[root].file);
+      Analysis retry;
+      try {
+        retry = analyse_from_root(all_scans, reference, root, spacing, noise, threads, progress);
+      } catch (const NoResultError& e) {  // its chain places too few scans: as failed as any
+        retry.no_joint = e.what();
+        retry.chain_failed = true;
+      }
+      if (!retry.chain_failed) {
+        retry.warnings.insert(retry.warnings.begin(), "scans aligned along a chain rooted at " + all_scans[root].file +
+                                                          ": from the reference scan, " + from_reference);
+        chosen = std::move(retry);
+        also_failed.clear();
+        break;
+      }
+      last_root = all_scans[root].file;
+      last_reason = retry.no_joint;
+      also_failed += (also_failed.empty() ? "" : ", ") + last_root;
+    }
+    if (!also_failed.empty()) chosen.no_joint += " (chains rooted at " + also_failed + " failed too)";
+  }
+  for (const auto& w : chosen.warnings) report.warnings.push_back(w);
+  std::vector<Scan>& scans = chosen.scans;
+  const int r = chosen.r;
+  ScanLabels& labels = chosen.labels;
+  std::vector<Eigen::Isometry3d>& T_ref_from_base = chosen.T_ref_from_base;
+  std::vector<Eigen::Isometry3d>& T_ref_from_moving = chosen.T_ref_from_moving;
+  const std::vector<int>& order = chosen.order;
+  const JointEstimate& joint = chosen.joint;
+  const std::vector<double>& angle_deg = chosen.angle_deg;
+  const std::string& no_joint = chosen.no_joint;
+  const double match_distance = chosen.match_distance;
+  report.reference = scans[r].file;
+  for (int i : order) report.scans.push_back(scans[i].file);
   JointReport& jr = report.joint;
   if (no_joint.empty()) {
     jr.type = joint.type;
@@ -368,9 +502,10 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         if (v == kMoving) v = kBase;
     T_ref_from_moving = T_ref_from_base;
   }
-  const std::vector<double> rms_base = part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-  const std::vector<double> rms_moving =  // 0 without a joint: no point is the moving part's then
-      part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
+  // Without a joint every point is the base's, and the moving part's RMS 0.
+  const std::vector<double> rms_base =
+      no_joint.empty() ? chosen.rms_base : part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+  const std::vector<double> rms_moving = no_joint.empty() ? chosen.rms_moving : std::vector<double>(scans.size(), 0.0);
 
   // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;

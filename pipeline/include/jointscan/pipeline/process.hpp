@@ -6,7 +6,7 @@
 //   1. read     every *.ply of the folder; unreadable scans are skipped with a warning.
 //   2. geometry point spacing, normals and sensor noise of each scan: every length scale.
 //   3. align    the dominant part along a chain of neighbouring scans: each scan onto its
-//               neighbour towards the reference with the robust ICP (from the identity and
+//               neighbour towards the chain's root (the reference) with the robust ICP (from the identity and
 //               from a global FPFH/RANSAC pre-alignment; the larger fraction of points landing
 //               on the neighbour wins), then onto the neighbour's points of the chained part
 //               from that link and from the scan's direct alignment to the reference; the
@@ -19,7 +19,13 @@
 //               the first step from turns about the parts' line of contact); then
 //               labels and part poses alternate; finally each scan's part points are
 //               registered to the other scans' merged part model (leave-one-out).
-//   6. estimate the joint from the relative poses (estimation/).
+//   6. estimate the joint from the relative poses (estimation/), refine the part poses under
+//               it, and check it: a joint whose part poses leave a part of some scan more than
+//               2 noise sigmas (RMS) off the other scans' points of it, or that the tracking
+//               could not support, is no result.
+//   3-6 again   when the part tracking failed, with the chain rooted at another scan (up to
+//               three, those mid-sequence first), the results still in the reference's frame:
+//               a chain from an end of a sweep (a door closed flush with its frame) can slide.
 //   7. write    every output into a temporary sibling of OUT_DIR, renamed at the end.
 #include <string>
 
