@@ -5,7 +5,8 @@
 // that holds from one that happens to land in the right basin there.
 //
 // usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]
-// (--keep leaves the simulated sets and outputs in the temporary folder it prints.)
+// (--keep leaves the simulated sets and outputs in the temporary folder it prints), or
+//        bench_process_accuracy --score SCAN_DIR OUT_DIR   to score one existing output.
 #include <unistd.h>
 
 #include <chrono>
@@ -40,12 +41,48 @@ int run(const std::string& args, const fs::path& log) {
 }
 
 void usage() {
-  std::cerr << "usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]\n";
+  std::cerr << "usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]\n"
+               "       bench_process_accuracy --score SCAN_DIR OUT_DIR\n";
+}
+
+void print_header() {
+  std::printf("%-8s %4s %4s %8s %9s %9s %8s %8s  %s\n", "object", "seed", "exit", "axis_deg", "position%",
+              "angle_deg", "labels%", "wall_s", "meets");
+}
+
+// One row: the score's figures, or what there is without an axis.
+void print_row(const std::string& object, int seed, int exit_code, const jointscan::sim::ProcessScore* score,
+               double wall) {
+  if (score && score->has_axis)
+    std::printf("%-8s %4d %4d %8.3f %9.3f %9.3f %8.2f %8.1f  %s\n", object.c_str(), seed, exit_code,
+                score->axis_error_deg, 100 * score->position_error_fraction, score->max_angle_error_deg,
+                100 * score->label_accuracy, wall, jointscan::sim::meets(*score) ? "yes" : "no");
+  else
+    std::printf("%-8s %4d %4d %8s %9s %9s %8.2f %8.1f  no (%s)\n", object.c_str(), seed, exit_code, "-", "-", "-",
+                score ? 100 * score->label_accuracy : 0.0, wall, score ? score->type.c_str() : "no output");
+  std::fflush(stdout);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 4 && std::string(argv[1]) == "--score") {
+    try {
+      const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(argv[2], argv[3]);
+      if (score.has_axis)
+        std::printf("%s: axis %.3f deg, position %.3f%% of %.4f, worst angle %.3f deg, labels %.2f%%: %s\n",
+                    argv[3], score.axis_error_deg, 100 * score.position_error_fraction, score.object_diagonal,
+                    score.max_angle_error_deg, 100 * score.label_accuracy,
+                    jointscan::sim::meets(score) ? "meets issue 6's figures" : "does not meet issue 6's figures");
+      else
+        std::printf("%s: %s, no axis, labels %.2f%%: does not meet issue 6's figures\n", argv[3], score.type.c_str(),
+                    100 * score.label_accuracy);
+      return 0;
+    } catch (const std::exception& e) {
+      std::cerr << "bench_process_accuracy: " << e.what() << "\n";
+      return 1;
+    }
+  }
   int seeds = 8, threads = 2;
   std::string which = "all";
   bool keep = false;
@@ -69,8 +106,7 @@ int main(int argc, char** argv) {
   }
   const fs::path root = fs::temp_directory_path() / ("bench_process_accuracy_" + std::to_string(::getpid()));
   fs::create_directories(root);
-  std::printf("%-8s %4s %4s %8s %9s %9s %8s %8s  %s\n", "object", "seed", "exit", "axis_deg", "position%",
-              "angle_deg", "labels%", "wall_s", "meets");
+  print_header();
   for (const SimulatedSet& set : kSets) {
     if (which != "all" && which != set.object) continue;
     int met = 0, results = 0;
@@ -94,17 +130,9 @@ int main(int argc, char** argv) {
       } catch (const std::exception& e) {
         std::cerr << "bench_process_accuracy: " << e.what() << "\n";
       }
-      const bool ok = scored && jointscan::sim::meets(score);
-      met += ok;
+      met += scored && jointscan::sim::meets(score);
       results += scored && score.has_axis;
-      if (scored && score.has_axis)
-        std::printf("%-8s %4d %4d %8.3f %9.3f %9.3f %8.2f %8.1f  %s\n", set.object.c_str(), seed, exit_code,
-                    score.axis_error_deg, 100 * score.position_error_fraction, score.max_angle_error_deg,
-                    100 * score.label_accuracy, wall, ok ? "yes" : "no");
-      else
-        std::printf("%-8s %4d %4d %8s %9s %9s %8.2f %8.1f  no (%s)\n", set.object.c_str(), seed, exit_code, "-", "-",
-                    "-", scored ? 100 * score.label_accuracy : 0.0, wall, scored ? score.type.c_str() : "no output");
-      std::fflush(stdout);
+      print_row(set.object, seed, exit_code, scored ? &score : nullptr, wall);
     }
     std::printf("%-8s meets issue 6's figures in %d of %d seeds (%d with an axis)\n", set.object.c_str(), met, seeds,
                 results);
