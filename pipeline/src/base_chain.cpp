@@ -83,7 +83,6 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
     if (n - static_cast<int>(apart.size()) < 2)
       throw NoResultError("the scans do not overlap each other: " + list);
     const std::string w = "skipped scans that do not overlap their neighbouring scan: " + list;
-    progress.warn(w);
     warnings->push_back(w);
   }
   return {T_root_from_base, placed};

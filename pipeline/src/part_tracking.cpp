@@ -89,7 +89,6 @@ TrackedPart track_moving_part(const std::vector<Scan>& scans, const ScanLabels& 
   if (!not_found.empty()) {
     const std::string w = "the moving part was not found in " + not_found +
                           " of their moving points on the other scans' moving part; left to the joint estimate";
-    progress.warn(w);
     warnings->push_back(w);
   }
   return {found, ""};

@@ -145,7 +145,7 @@ struct Rejection {
   bool tracking_failed = false;  // the reason is a failed part tracking (another chain root may do)
 };
 Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part, const std::vector<Scan>& scans,
-                          int r, const std::vector<int>& order, double match_distance, const Progress& progress,
+                          int r, const std::vector<int>& order, double match_distance,
                           std::vector<std::string>* warnings) {
   // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
   const bool translates = joint.type == "prismatic";
@@ -191,7 +191,6 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
   if (!outliers.empty()) {
     const std::string w = "the joint does not explain the part poses of " + outliers +
                           " (outliers, left out of the estimate)";
-    progress.warn(w);
     warnings->push_back(w);
   }
   if (joint.has_axis) {
@@ -221,7 +220,7 @@ struct Analysis {
   std::vector<double> rms_base, rms_moving;  // per scan, each part's fit (part_fit_rms) when the joint stands
   std::string no_joint;     // why there is no joint, or ""
   bool chain_failed = false;      // no_joint is a failed tracking, which a chain from another root may avoid
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings;  // for the report and stderr, if this chain is the one chosen
 };
 Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root, double spacing, double noise,
                            int threads, const Progress& progress) {
@@ -351,8 +350,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     moving_part = moving_spread();
     joint = estimate();
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
-    const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, progress,
-                                                &a.warnings);
+    const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
     no_joint = rejection.reason;
     a.chain_failed = rejection.tracking_failed;
   }
@@ -462,7 +460,10 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     }
     if (!also_failed.empty()) chosen.no_joint += " (chains rooted at " + also_failed + " failed too)";
   }
-  for (const auto& w : chosen.warnings) report.warnings.push_back(w);
+  for (const auto& w : chosen.warnings) {  // the chosen chain's only: a dropped chain's are moot
+    progress.warn(w);
+    report.warnings.push_back(w);
+  }
   std::vector<Scan>& scans = chosen.scans;
   const int r = chosen.r;
   ScanLabels& labels = chosen.labels;
