@@ -82,8 +82,7 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
     for (const auto& a : apart) list += (list.empty() ? "" : ", ") + a;
     if (n - static_cast<int>(apart.size()) < 2)
       throw NoResultError("the scans do not overlap each other: " + list);
-    const std::string w = "skipped scans that do not overlap their neighbouring scan: " + list;
-    warnings->push_back(w);
+    warnings->push_back("skipped scans that do not overlap their neighbouring scan: " + list);
   }
   return {T_root_from_base, placed};
 }

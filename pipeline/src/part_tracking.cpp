@@ -86,11 +86,9 @@ TrackedPart track_moving_part(const std::vector<Scan>& scans, const ScanLabels& 
            " scans, " + not_found + " of their moving points on the other scans' moving part: they show a "
            "side of it that the others do not (e.g. a door seen from its inside once opened past the sensor's "
            "line of sight), or the segmentation failed there"};
-  if (!not_found.empty()) {
-    const std::string w = "the moving part was not found in " + not_found +
-                          " of their moving points on the other scans' moving part; left to the joint estimate";
-    warnings->push_back(w);
-  }
+  if (!not_found.empty())
+    warnings->push_back("the moving part was not found in " + not_found +
+                        " of their moving points on the other scans' moving part; left to the joint estimate");
   return {found, ""};
 }
 

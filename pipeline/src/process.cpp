@@ -134,12 +134,11 @@ ProcessOutputs part_outputs(const std::vector<Scan>& scans, const ScanLabels& la
   return out;
 }
 
-// Why the estimated joint is no result, or "": no joint motion (a rigid motion explains the
-// part poses as well as any joint, or the range is within the pose noise); the part lost in too
-// many scans or moved off its tracked poses by the joint (the tracking failed); an axis whose
-// point the poses do not fix. The outliers of a joint it keeps are named in a warning. The
-// estimate's poses are those of scans `order`; `moving_part` is the spread of the reference's
-// moving points.
+// Why the estimated joint is no result: no joint motion (a rigid motion explains the part poses
+// as well as any joint, or the range is within the pose noise); the part lost in too many scans
+// or moved off its tracked poses by the joint (the tracking failed); an axis whose point the
+// poses do not fix. The outliers of a joint it keeps are named in a warning. The estimate's
+// poses are those of scans `order`; `moving_part` is the spread of the reference's moving points.
 struct Rejection {
   std::string reason;            // "" when the joint stands
   bool tracking_failed = false;  // the reason is a failed part tracking (another chain root may do)
@@ -152,11 +151,11 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
   const double no_motion_deg = std::max(kMinJointRangeDeg, 5.0 * joint.rotation_noise_deg);
   if (!joint.determined)
     return {"no joint motion: a rigid motion explains the part poses as well as any joint "
-           "(the moving part turns by " + fmt(joint.angle_range_deg) +
-           " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)"};
+            "(the moving part turns by " + fmt(joint.angle_range_deg) +
+            " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)"};
   if (!translates && joint.angle_range_deg < no_motion_deg)
     return {"no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
-           " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)"};
+            " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)"};
   // How far the joint's pose of each scan moves the moving part from where the tracking
   // put it: the residual translation of its centroid and its rotation at the part's RMS
   // radius.
@@ -182,26 +181,24 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
   const double residual = inliers ? std::sqrt(sum2 / inliers) : 0.0;
   if (lost_count >= kMaxOutlierPoseFraction * order.size())
     return {"no joint explains the part poses: the best fit (" + joint.type + ") puts the moving part of " +
-           std::to_string(lost_count) + " of " + std::to_string(order.size()) + " scans (" + lost +
-           ") farther than " + fmt(match_distance, 6) + " from where its tracking put it, the part tracking failed", true};
+            std::to_string(lost_count) + " of " + std::to_string(order.size()) + " scans (" + lost +
+            ") farther than " + fmt(match_distance, 6) + " from where its tracking put it, the part tracking failed", true};
   if (residual > kMaxJointResidualMatches * match_distance)
     return {"no joint explains the part poses: the best fit (" + joint.type + ") moves the moving part by " +
-           fmt(residual, 6) + " (RMS over the scans) from where its tracking put it, more than the " +
-           fmt(match_distance, 6) + " within which points count as on one surface; the part tracking failed", true};
-  if (!outliers.empty()) {
-    const std::string w = "the joint does not explain the part poses of " + outliers +
-                          " (outliers, left out of the estimate)";
-    warnings->push_back(w);
-  }
+            fmt(residual, 6) + " (RMS over the scans) from where its tracking put it, more than the " +
+            fmt(match_distance, 6) + " within which points count as on one surface; the part tracking failed", true};
+  if (!outliers.empty())
+    warnings->push_back("the joint does not explain the part poses of " + outliers +
+                        " (outliers, left out of the estimate)");
   if (joint.has_axis) {
     Eigen::AlignedBox3d box;
     for (const auto& p : scans[r].cloud.points) box.extend(p);
     const double size = box.diagonal().norm();
     if (!(joint.uncertainty_center <= kMaxAxisPointSigmaFraction * size))
       return {"the part poses do not determine the joint: the " + joint.type +
-             " axis's position is uncertain by " + fmt(joint.uncertainty_center, 6) + " (1 sigma, " +
-             fmt(100 * joint.uncertainty_center / size, 1) + "% of the object's size " +
-             fmt(size, 6) + "), the part tracking failed", true};
+              " axis's position is uncertain by " + fmt(joint.uncertainty_center, 6) + " (1 sigma, " +
+              fmt(100 * joint.uncertainty_center / size, 1) + "% of the object's size " +
+              fmt(size, 6) + "), the part tracking failed", true};
   }
   return {};
 }
@@ -211,7 +208,6 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
 struct Analysis {
   std::vector<Scan> scans;  // those the chain placed
   int r = 0;                // the reference among them
-  double match_distance = 0;
   ScanLabels labels;
   std::vector<Eigen::Isometry3d> T_ref_from_base, T_ref_from_moving;
   std::vector<int> order;   // the scans in the estimate's (and the report's) order, the reference first
@@ -223,9 +219,8 @@ struct Analysis {
   std::vector<std::string> warnings;  // for the report and stderr, if this chain is the one chosen
 };
 Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root, double spacing, double noise,
-                           int threads, const Progress& progress) {
+                           double match_distance, int threads, const Progress& progress) {
   Analysis a;
-  const double match_distance = a.match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
   // 3. align every scan's dominant part onto the root (base_chain.hpp); the scans it places.
   const BaseChain chain = align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
   if (!chain.placed[reference]) {
@@ -433,7 +428,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
 
   // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
   // roots (other_chain_roots) until one does not.
-  Analysis chosen = analyse_from_root(all_scans, reference, reference, spacing, noise, threads, progress);
+  const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
+  Analysis chosen =
+      analyse_from_root(all_scans, reference, reference, spacing, noise, match_distance, threads, progress);
   if (chosen.chain_failed) {
     const std::string from_reference = chosen.no_joint;
     std::string last_root = all_scans[reference].file, last_reason = from_reference, also_failed;
@@ -442,7 +439,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
                     all_scans[root].file);
       Analysis retry;
       try {
-        retry = analyse_from_root(all_scans, reference, root, spacing, noise, threads, progress);
+        retry = analyse_from_root(all_scans, reference, root, spacing, noise, match_distance, threads, progress);
       } catch (const NoResultError& e) {  // its chain places too few scans: as failed as any
         retry.no_joint = e.what();
         retry.chain_failed = true;
@@ -473,7 +470,6 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   const JointEstimate& joint = chosen.joint;
   const std::vector<double>& angle_deg = chosen.angle_deg;
   const std::string& no_joint = chosen.no_joint;
-  const double match_distance = chosen.match_distance;
   report.reference = scans[r].file;
   for (int i : order) report.scans.push_back(scans[i].file);
   JointReport& jr = report.joint;
