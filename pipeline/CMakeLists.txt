@@ -8,6 +8,7 @@ add_library(jointscan_pipeline
   src/output_folder.cpp
   src/part_alignment.cpp
   src/part_tracking.cpp
+  src/articulated_placement.cpp
   src/process.cpp
   src/progress.cpp
   src/report.cpp

@@ -167,6 +167,30 @@ TEST(ProcessCabinet, AFailedChainIsRejectedAndRootedElsewhere) {
   expect_ground_truth(scans, out);
 }
 
+// Issue 6's dishwasher set: the CAD dishwasher of ../shared/data, 8 scans with the door from 0
+// to 80 deg, the object moved by up to 20 deg and 5 cm between scans. The door is seen from
+// outside in the first two scans and from inside in the last four. Registered one part at a
+// time, the closed door's outer face lies on the frame behind it (the base slid by the door's
+// thickness) and the outside onto the inside; the articulated placement and the
+// joint-constrained fit hold both parts at once (articulated_placement.hpp).
+TEST(ProcessDishwasher, MatchesTheGroundTruth) {
+  const std::string mesh_dir = jointscan::test::shared_data("");
+  if (jointscan::test::shared_data("cad/dishwasher/ktc_dishwasher.stl").empty())
+    GTEST_SKIP() << "../shared/data/cad/dishwasher is absent";
+  TempDir dir("process_dishwasher");
+  const std::string scans = (dir.path() / "scans").string(), out = (dir.path() / "out").string();
+  const std::string description =
+      (fs::path(JOINTSCAN_TESTDATA_DIR).parent_path() / "tests/data/dishwasher.json").string();
+  const auto simulated = run_jointscan(
+      "simulate --object \"" + description + "\" --mesh-dir \"" + mesh_dir +
+      "\" --angles 0,-11.4286,-22.8571,-34.2857,-45.7143,-57.1429,-68.5714,-80 --reposition "
+      "--reposition-deg 20 --reposition-shift 0.05 --seed 1 -o \"" + scans + "\"");
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  const auto result = run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  expect_ground_truth(scans, out);
+}
+
 TEST(ProcessBadInput, EmptyFolder) {
   TempDir dir("process_empty");
   fs::create_directories(dir.path() / "scans");

@@ -8,13 +8,10 @@
 
 namespace jointscan::pipeline {
 
-namespace {
-
 using segmentation::kBase;
 using segmentation::kMoving;
 using segmentation::ScanLabels;
 
-// Every scan's points of one part, an even subsample of each (scan frames).
 std::vector<PointCloud> part_subsamples(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part) {
   std::vector<PointCloud> parts;
   for (std::size_t i = 0; i < scans.size(); ++i)
@@ -22,8 +19,6 @@ std::vector<PointCloud> part_subsamples(const std::vector<Scan>& scans, const Sc
   return parts;
 }
 
-// The other scans' points of a part under their poses, merged (the reference frame): scan i's
-// model of the part, leave-one-out so that a scan's own points do not hold it where it is.
 PointCloud leave_one_out_model(const std::vector<PointCloud>& parts,
                                const std::vector<Eigen::Isometry3d>& T_ref_from_scan, int i) {
   PointCloud model;
@@ -31,8 +26,6 @@ PointCloud leave_one_out_model(const std::vector<PointCloud>& parts,
     if (static_cast<int>(j) != i) append_points(model, parts[j], T_ref_from_scan[j]);
   return model;
 }
-
-}  // namespace
 
 TrackedPart track_moving_part(const std::vector<Scan>& scans, const ScanLabels& labels, int r,
                             const std::vector<Eigen::Isometry3d>& T_ref_from_base, double spacing,

@@ -12,6 +12,15 @@
 
 namespace jointscan::pipeline {
 
+// Every scan's points of one part, an even subsample of each (scan frames).
+std::vector<PointCloud> part_subsamples(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels,
+                                        std::int32_t part);
+
+// The other scans' points of a part under their poses, merged (the reference frame): scan i's
+// model of the part, leave-one-out so that a scan's own points do not hold it where it is.
+PointCloud leave_one_out_model(const std::vector<PointCloud>& parts,
+                               const std::vector<Eigen::Isometry3d>& T_ref_from_scan, int i);
+
 // At least this fraction of the scans with their moving part lost (not found by the tracking,
 // or put off its tracked pose by the joint by more than the match distance): no joint.
 constexpr double kMaxOutlierPoseFraction = 0.25;

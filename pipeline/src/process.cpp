@@ -14,6 +14,7 @@
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/segmentation/motion_segmentation.hpp"
 #include "jointscan/segmentation/parallel_for.hpp"
+#include "articulated_placement.hpp"
 #include "base_chain.hpp"
 #include "part_alignment.hpp"
 #include "part_tracking.hpp"
@@ -44,6 +45,13 @@ constexpr double kMaxAxisPointSigmaFraction = 0.05;
 // A scan whose part lies farther from the other scans' points of it than this many sensor-noise
 // sigmas (RMS, part_fit_rms) has its part poses wrong: no joint from them.
 constexpr double kMaxFitRmsNoise = 2.0;
+// The free refinement of the part poses drifted from the joint-constrained fit (see
+// prefer_constrained_joint) when it moves some scan's part by more than this many sensor-noise
+// sigmas (RMS) and the axis by more than this many of the estimate's own 1-sigma.
+constexpr double kMinDriftMoveNoise = 3.0, kMinDriftAxisSigma = 5.0;
+// Sweeps of the articulated placement over the scans (place_under_joint): a scan moved in one
+// changes the others' models for the next; two scans wrong together need two.
+constexpr int kPlacementSweeps = 3;
 // Chain roots tried after the reference when the part tracking fails (other_chain_roots).
 constexpr std::size_t kMaxOtherChainRoots = 3;
 // The joint refinement's points per part and scan (joint_refinement.hpp): it solves for all
@@ -57,6 +65,13 @@ const Rgb kBaseColor{70, 130, 180}, kMovingColor{230, 120, 40}, kUnassignedColor
 PartSamples part_samples(const PointCloud& cloud, const std::vector<std::int32_t>& labels) {
   return {subsample(part_points(cloud, labels, kBase), kRefinementPoints),
           subsample(part_points(cloud, labels, kMoving), kRefinementPoints)};
+}
+
+// The RMS distance between the positions of `points` under two poses.
+double rms_displacement(const PointCloud& points, const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
+  double sum2 = 0;
+  for (const auto& p : points.points) sum2 += (T_a * p - T_b * p).squaredNorm();
+  return points.size() ? std::sqrt(sum2 / points.size()) : 0.0;
 }
 
 // Whether the estimate leaves pose k out as one it does not explain.
@@ -132,6 +147,44 @@ ProcessOutputs part_outputs(const std::vector<Scan>& scans, const ScanLabels& la
     out.labelled_scans.emplace_back(scans[i].file, std::move(labelled));
   }
   return out;
+}
+
+// The estimate from the freely refined part poses (`joint`, poses in `order`) against the
+// joint-constrained fit of scans `explained` (both with the reference first). Where the free
+// refinement moved some part by kMinDriftMoveNoise sensor-noise sigmas (`free_move`, RMS) and
+// that turned the axis by kMinDriftAxisSigma of the estimate's own 1-sigma, it moved the parts
+// along a motion their surfaces do not fix: two groups of scans that share little surface, such
+// as a door seen from its outside in some scans and from its inside in the others, turn against
+// each other at little cost, and the estimate's error bars do not cover that. The joint holds
+// the groups together, so its fit then gives the axis, its point and the explained scans' joint
+// values (the error bars stay the estimate's).
+void prefer_constrained_joint(const JointRefinement& constrained, const std::vector<int>& explained,
+                              const std::vector<int>& order, const Eigen::Vector3d& reference_point,
+                              double free_move, double noise, JointEstimate* joint,
+                              std::vector<std::string>* warnings) {
+  if (!(free_move > kMinDriftMoveNoise * noise)) return;
+  Eigen::Vector3d axis = constrained.joint.axis.normalized();
+  const double sign = axis.dot(joint->axis_base) < 0 ? -1.0 : 1.0;
+  axis *= sign;
+  const double drift_deg = std::acos(std::clamp(axis.dot(joint->axis_base), -1.0, 1.0)) * 180.0 / M_PI;
+  if (!(drift_deg > kMinDriftAxisSigma * joint->uncertainty_axis_deg)) return;
+  const Eigen::Vector3d& c = constrained.joint.point;
+  const Eigen::Vector3d point = c + (reference_point - c).dot(axis) * axis;
+  joint->axis_base = joint->axis_moving = axis;
+  joint->center_base = joint->center_moving = point;
+  // The fit's joint values turn the moving part's pose about the axis, the estimate's turn the
+  // base-from-moving pose: opposite senses about the same axis.
+  for (std::size_t e = 0; e < explained.size(); ++e) {
+    const std::size_t k = std::find(order.begin(), order.end(), explained[e]) - order.begin();
+    joint->angles_deg[k] = 0.0 - sign * constrained.angles_rad[e] * 180.0 / M_PI;  // 0 - : the reference's +0
+  }
+  const auto [lo, hi] = std::minmax_element(joint->angles_deg.begin(), joint->angles_deg.end());
+  joint->angle_range_deg = *hi - *lo;
+  warnings->push_back("the part poses refined free of the joint move a part by " + fmt(free_move / noise, 1) +
+                      " sensor-noise sigmas and turn the axis by " + fmt(drift_deg) + " deg (" +
+                      fmt(drift_deg / joint->uncertainty_axis_deg, 1) + " times its 1-sigma) from the joint-constrained "
+                      "fit: the parts' surfaces leave that motion free (e.g. a part seen from one side in some scans "
+                      "and from the other side in the rest); the axis and joint values are the joint-constrained fit's");
 }
 
 // Why the estimated joint is no result: no joint motion (a rigid motion explains the part poses
@@ -306,6 +359,22 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       return estimate_joint(poses, moving_part.centroid);
     };
     joint = estimate();
+    // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
+    // the scans the joint does not explain have their moving part put where it takes it, and a
+    // scan whose parts lie on the wrong faces is moved where both parts fit at once; then the
+    // joint again, from the new poses and labels.
+    if (joint.type == "revolute") {
+      progress.report("place", "every scan as one articulated object under the revolute joint");
+      std::vector<char> off_joint(n, 0);
+      for (std::size_t k = 0; k < order.size(); ++k) off_joint[order[k]] = is_outlier(joint, k);
+      const int changed = place_under_joint(scans, labels, r, {ScrewFamily::revolute, joint.axis_base, joint.center_base, 0.0},
+                                            off_joint, match_distance, threads, kPlacementSweeps, &T_ref_from_base,
+                                            &T_ref_from_moving);
+      if (changed > 0) {
+        labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
+        joint = estimate();
+      }
+    }
     // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses
     // it explains (a scan whose part the tracking lost would be laundered into a wrong joint
     // value), and labels from them; then both parts' poses refined free of the joint on every
@@ -318,6 +387,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     together.match_distance = match_distance;
     together.residual_scale = scale.surface_tolerance;
     together.threads = threads;
+    std::optional<JointRefinement> constrained;  // the joint-constrained fit, where one ran
     if (family && explained.size() >= 3 && explained[0] == r) {
       progress.report("constrain", "part poses of " + std::to_string(explained.size()) + " scans under the " +
                                        joint.type + " joint");
@@ -328,8 +398,8 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
         base.push_back(T_ref_from_base[i]);
         moving.push_back(T_ref_from_moving[i]);
       }
-      const JointRefinement refined = refine_with_joint(
-          samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0}, together);
+      constrained = refine_with_joint(samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0}, together);
+      const JointRefinement& refined = *constrained;
       for (std::size_t k = 0; k < explained.size(); ++k) {
         T_ref_from_base[explained[k]] = refined.T_ref_from_base[k];
         T_ref_from_moving[explained[k]] = refined.T_ref_from_moving[k];
@@ -337,13 +407,22 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
     }
     progress.report("refine", "part poses of " + std::to_string(n) + " scans together");
+    double free_move = 0;  // how far that moves a part (RMS over its points, the worst scan)
     {
       std::vector<PartSamples> samples;
       for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
+      const std::vector<Eigen::Isometry3d> held_base = T_ref_from_base, held_moving = T_ref_from_moving;
       refine_parts_together(samples, r, together, &T_ref_from_base, &T_ref_from_moving);
+      for (int i = 0; i < n; ++i)
+        free_move = std::max({free_move, rms_displacement(samples[i].base, held_base[i], T_ref_from_base[i]),
+                              rms_displacement(samples[i].moving, held_moving[i], T_ref_from_moving[i])});
     }
     moving_part = moving_spread();
+    const std::string constrained_type = joint.type;
     joint = estimate();
+    if (constrained && joint.type == constrained_type && joint.has_axis)
+      prefer_constrained_joint(*constrained, explained, order, moving_part.centroid, free_move, noise, &joint,
+                               &a.warnings);
     for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
     const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
     no_joint = rejection.reason;

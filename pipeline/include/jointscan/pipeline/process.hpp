@@ -19,10 +19,14 @@
 //               the first step from turns about the parts' line of contact); then
 //               labels and part poses alternate; finally each scan's part points are
 //               registered to the other scans' merged part model (leave-one-out).
-//   6. estimate the joint from the relative poses (estimation/), refine the part poses under
-//               it, and check it: a joint whose part poses leave a part of some scan more than
-//               2 noise sigmas (RMS) off the other scans' points of it, or that the tracking
-//               could not support, is no result.
+//   6. estimate the joint from the relative poses (estimation/); a revolute one places every
+//               scan as one articulated object (base pose and joint value searched together
+//               against both parts' models: pipeline/src/articulated_placement.hpp); refine the
+//               part poses under the joint, then free of it for the error bars (the
+//               constrained fit's axis reported where the free poses drifted from it); and
+//               check it: a joint whose part poses leave a part of some scan more than 2 noise
+//               sigmas (RMS) off the other scans' points of it, or that the tracking could not
+//               support, is no result.
 //   3-6 again   when the part tracking failed, with the chain rooted at another scan (up to
 //               three, those mid-sequence first), the results still in the reference's frame:
 //               a chain from an end of a sweep (a door closed flush with its frame) can slide.
