@@ -143,6 +143,21 @@ TEST(ProcessCabinet, MatchesTheGroundTruth) {
   expect_ground_truth(scans, out);
 }
 
+// Simulates a scan set into DIR/scans with `simulate_args` (the object, the plan, the seed), runs
+// `process` on it into DIR/out and returns its result; the set and its output stay in DIR.
+jointscan::test::CommandResult simulate_and_process(const TempDir& dir, const std::string& simulate_args) {
+  const std::string scans = dir.file("scans"), out = dir.file("out");
+  const auto simulated = run_jointscan("simulate " + simulate_args + " -o \"" + scans + "\"");
+  EXPECT_EQ(simulated.exit_code, 0) << simulated.err;
+  return run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+}
+
+// testdata/README.md's cabinet command, with another seed.
+std::string cabinet_with_seed(int seed) {
+  return "--object builtin:cabinet --angles 0,18,36,54,72,90 --reposition --reposition-deg 15 --width 240 "
+         "--height 180 --seed " + std::to_string(seed);
+}
+
 // The cabinet simulated with seed 12 (testdata/README.md's cabinet command): the chain from the
 // reference (door closed, flush with the frame) slides the door so that the joint from it leaves
 // a part 2.3 noise sigmas off the other scans' points of it; that is rejected, and the chain
@@ -150,12 +165,8 @@ TEST(ProcessCabinet, MatchesTheGroundTruth) {
 // with one scan's angle 170 deg off.)
 TEST(ProcessCabinet, AFailedChainIsRejectedAndRootedElsewhere) {
   TempDir dir("process_cabinet_seed12");
-  const std::string scans = (dir.path() / "scans").string(), out = (dir.path() / "out").string();
-  const auto simulated = run_jointscan(
-      "simulate --object builtin:cabinet --angles 0,18,36,54,72,90 --reposition --reposition-deg 15 "
-      "--width 240 --height 180 --seed 12 -o \"" + scans + "\"");
-  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
-  const auto result = run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+  const std::string scans = dir.file("scans"), out = dir.file("out");
+  const auto result = simulate_and_process(dir, cabinet_with_seed(12));
   ASSERT_EQ(result.exit_code, 0) << result.err;
   EXPECT_NE(result.err.find("no result from the chain rooted at scan_00.ply (the part poses do not put the parts"),
             std::string::npos) << result.err;
@@ -165,6 +176,16 @@ TEST(ProcessCabinet, AFailedChainIsRejectedAndRootedElsewhere) {
       << report["warnings"][0];
   EXPECT_EQ(report["input"]["reference"], "scan_00.ply");
   expect_ground_truth(scans, out);
+}
+
+// The cabinet simulated with seed 4 (testdata/README.md's cabinet command): without the
+// articulated placement (articulated_placement.hpp) every chain root tried ends in no result;
+// with it, the chain rooted at scan_01 meets every figure.
+TEST(ProcessCabinet, ScansOffTheJointArePlacedUnderIt) {
+  TempDir dir("process_cabinet_seed4");
+  const auto result = simulate_and_process(dir, cabinet_with_seed(4));
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  expect_ground_truth(dir.file("scans"), dir.file("out"));
 }
 
 // Issue 6's dishwasher set: the CAD dishwasher of ../shared/data, 8 scans with the door from 0
@@ -178,16 +199,14 @@ TEST(ProcessDishwasher, MatchesTheGroundTruth) {
   if (jointscan::test::shared_data("cad/dishwasher/ktc_dishwasher.stl").empty())
     GTEST_SKIP() << "../shared/data/cad/dishwasher is absent";
   TempDir dir("process_dishwasher");
-  const std::string scans = (dir.path() / "scans").string(), out = (dir.path() / "out").string();
   const std::string description =
       (fs::path(JOINTSCAN_TESTDATA_DIR).parent_path() / "tests/data/dishwasher.json").string();
-  const auto simulated = run_jointscan(
-      "simulate --object \"" + description + "\" --mesh-dir \"" + mesh_dir +
-      "\" --angles 0,-11.4286,-22.8571,-34.2857,-45.7143,-57.1429,-68.5714,-80 --reposition "
-      "--reposition-deg 20 --reposition-shift 0.05 --seed 1 -o \"" + scans + "\"");
-  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
-  const auto result = run_jointscan("process \"" + scans + "\" -o \"" + out + "\" --quiet");
+  const auto result = simulate_and_process(
+      dir, "--object \"" + description + "\" --mesh-dir \"" + mesh_dir +
+               "\" --angles 0,-11.4286,-22.8571,-34.2857,-45.7143,-57.1429,-68.5714,-80 --reposition "
+               "--reposition-deg 20 --reposition-shift 0.05 --seed 1");
   ASSERT_EQ(result.exit_code, 0) << result.err;
+  const std::string scans = dir.file("scans"), out = dir.file("out");
   expect_ground_truth(scans, out);
 }
 
