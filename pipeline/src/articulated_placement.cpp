@@ -31,15 +31,9 @@ constexpr double kMinGain = 0.02;
 // The weight of each model's seen-through fraction against the fraction of points explained.
 constexpr double kSeenThroughWeight = 0.5;
 
-// The joint motion M(phi): a turn by phi about the axis.
-Eigen::Isometry3d joint_motion(const ScrewJoint& joint, double phi) {
-  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
-  M.linear() = Eigen::AngleAxisd(phi, joint.axis).toRotationMatrix();
-  M.translation() = joint.point - M.linear() * joint.point;
-  return M;
-}
-
-// The joint value of M = T_ref_from_moving T_ref_from_base^-1: its turn about the axis (signed).
+// The joint value of M = T_ref_from_moving T_ref_from_base^-1: its whole turn, signed by the
+// axis. (refine_with_joint starts from the rotation vector's component along the axis instead;
+// the two differ for a turn off the axis, as an off-joint scan's is.)
 double joint_value(const ScrewJoint& joint, const Eigen::Isometry3d& M) {
   const Eigen::AngleAxisd turn(M.linear());
   return turn.angle() * (turn.axis().dot(joint.axis) >= 0 ? 1.0 : -1.0);
@@ -93,7 +87,7 @@ Placement best_joint_value(const PointCloud& points, const PlacementModels& mode
   Placement best;
   for (int j = 0; j <= 2 * steps; ++j) {  // 0, +1, -1, +2, ... steps: ties go to the nearest
     const double phi_j = phi + (j + 1) / 2 * (j % 2 ? 1 : -1) * kJointStepDeg * M_PI / 180.0;
-    const Eigen::Isometry3d M = joint_motion(joint, phi_j) * B;
+    const Eigen::Isometry3d M = screw_motion(joint, phi_j) * B;
     double count = base_count;
     count += count_set(points_on(rest, models.moving, M, match_distance));
     const double through = base_through + seen_through(models.moving_check, M.inverse(), models.view, match_distance);
@@ -116,11 +110,17 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
   int changed = 0;
   for (int i = 0; i < n; ++i)
     if (off_joint[i]) {
-      moving[i] = joint_motion(joint, joint_value(joint, moving[i] * base[i].inverse())) * base[i];
+      moving[i] = screw_motion(joint, joint_value(joint, moving[i] * base[i].inverse())) * base[i];
       ++changed;
     }
   const std::vector<PointCloud> base_parts = part_subsamples(scans, labels, kBase);
   const std::vector<PointCloud> moving_parts = part_subsamples(scans, labels, kMoving);
+  std::vector<PointCloud> scored(n);  // each scan's points scored, and what it saw (pose-free: once)
+  std::vector<segmentation::ViewDepthMap> views;
+  for (int i = 0; i < n; ++i) {
+    scored[i] = subsample(scans[i].cloud, kScoredPoints);
+    views.emplace_back(scans[i].cloud.points, scans[i].spacing);
+  }
   for (int sweep = 0; sweep < sweeps; ++sweep) {
     int moved = 0;
     for (int i = 0; i < n; ++i) {  // each scan against the others' latest placements
@@ -130,19 +130,17 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
       const PreparedTarget base_target(base_model, target_options(1)), moving_target(moving_model, target_options(1));
       const std::vector<Eigen::Vector3d> base_check = subsample(base_model, kScoredPoints).points;
       const std::vector<Eigen::Vector3d> moving_check = subsample(moving_model, kScoredPoints).points;
-      const segmentation::ViewDepthMap view(scans[i].cloud.points, scans[i].spacing);
-      const PlacementModels models{base_target, moving_target, base_check, moving_check, view};
-      const PointCloud scored = subsample(scans[i].cloud, kScoredPoints);
+      const PlacementModels models{base_target, moving_target, base_check, moving_check, views[i]};
       const double phi = joint_value(joint, moving[i] * base[i].inverse());
       std::vector<Eigen::Isometry3d> hypotheses{base[i]};
-      const Eigen::Matrix3d directions = principal_normal_directions(scored, base[i]);
+      const Eigen::Matrix3d directions = principal_normal_directions(scored[i], base[i]);
       for (int d = 0; d < 3; ++d)
         for (int k = 1; k <= kShiftSteps; ++k)
           for (int sign : {1, -1})
             hypotheses.push_back(Eigen::Translation3d(sign * k * match_distance * directions.col(d)) * base[i]);
       std::vector<Placement> placements(hypotheses.size());
       segmentation::parallel_for(static_cast<int>(hypotheses.size()), threads, [&](int h) {
-        placements[h] = best_joint_value(scored, models, joint, hypotheses[h], phi, match_distance);
+        placements[h] = best_joint_value(scored[i], models, joint, hypotheses[h], phi, match_distance);
       });
       const Placement current = placements[0];
       Placement best = current;
@@ -150,7 +148,7 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
         if (p.score > best.score) best = p;
       if (best.score < current.score + kMinGain) continue;
       base[i] = best.T_ref_from_base;
-      moving[i] = joint_motion(joint, best.phi) * best.T_ref_from_base;
+      moving[i] = screw_motion(joint, best.phi) * best.T_ref_from_base;
       ++moved;
     }
     changed += moved;

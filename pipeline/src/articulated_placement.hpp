@@ -12,7 +12,8 @@
 // other face, and a base slid off its place puts the door where the other scans saw through.
 // So a placement (base pose B, joint value phi) is scored as
 //   score(B, phi) = fraction of the scan's points p with B p on the base model or M(phi) B p on
-//                   the moving part's model (M(phi) the joint motion, joint_refinement.hpp)
+//                   the moving part's model (M(phi) the joint motion, screw_motion of
+//                   joint_refinement.hpp)
 //                 - kSeenThroughWeight * (fraction of each model that the placement puts where
 //                   the scan saw through it to something behind: ViewDepthMap free space),
 // the models being the other scans' points of each part under their poses (leave-one-out).

@@ -20,14 +20,6 @@ namespace {
 bool turns(ScrewFamily f) { return f != ScrewFamily::prismatic; }
 bool slides(ScrewFamily f) { return f == ScrewFamily::cylindrical || f == ScrewFamily::prismatic; }
 
-// M(phi, d) as an isometry.
-Eigen::Isometry3d screw_motion(const ScrewJoint& joint, double phi, double d) {
-  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
-  M.linear() = rotation_about(joint.axis, phi);
-  M.translation() = joint.point - M.linear() * joint.point + (d + joint.pitch * phi) * joint.axis;
-  return M;
-}
-
 // A point of scan i matched to a point of scan j of the same part, both under the round's base
 // poses (before the joint motion) and the normal of the second.
 struct Match {
@@ -447,6 +439,13 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
 }
 
 }  // namespace
+
+Eigen::Isometry3d screw_motion(const ScrewJoint& joint, double phi, double d) {
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  M.linear() = rotation_about(joint.axis, phi);
+  M.translation() = joint.point - M.linear() * joint.point + (d + joint.pitch * phi) * joint.axis;
+  return M;
+}
 
 JointRefinement refine_with_joint(const std::vector<PartSamples>& parts, int reference,
                                   const std::vector<Eigen::Isometry3d>& T_ref_from_base,

@@ -59,6 +59,9 @@ struct JointRefinement {
   int rounds = 0;
 };
 
+// M(phi, d) of the header as an isometry.
+Eigen::Isometry3d screw_motion(const ScrewJoint& joint, double phi, double d = 0.0);
+
 // Refines from the tracked poses (T_ref_from_base[reference] is the identity) and a joint
 // estimate of them: the initial joint values are those of the tracked relative motions.
 JointRefinement refine_with_joint(const std::vector<PartSamples>& parts, int reference,
