@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "jointscan/estimation/rotation.hpp"
@@ -301,6 +302,55 @@ TEST(ProcessBadInput, MovingPartNotFoundInAQuarterOfTheScans) {
   for (const auto& name : replaced) EXPECT_NE(r.err.find(name), std::string::npos) << name << ": " << r.err;
   const json report = read_json(dir.path() / "out" / "report.json");
   EXPECT_EQ(report["joint"]["type"], "rigid");
+}
+
+// Every file under `dir` with its content.
+std::map<std::string, std::string> contents_under(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) {
+      std::ifstream in(e.path(), std::ios::binary);
+      files[e.path().lexically_relative(dir).string()] =
+          std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    }
+  return files;
+}
+
+TEST(ProcessOutputFolder, NeverDeletesWhatItDidNotWrite) {
+  TempDir dir("process_out_safety");
+  make_scans(dir, 2);
+  const fs::path scans = dir.path() / "scans";
+  std::ofstream(dir.path() / "notes.txt") << "beside the scans";
+  const auto before = contents_under(dir.path());
+  for (const std::string& out : {scans.string(), scans.string() + "/.", scans.string() + "/", dir.path().string()}) {
+    const auto r = run_jointscan("process \"" + scans.string() + "\" -o \"" + out + "\" --quiet");
+    EXPECT_EQ(r.exit_code, 2) << out << ": " << r.err;
+    EXPECT_NE(r.err.find("scan folder"), std::string::npos) << r.err;
+    EXPECT_EQ(contents_under(dir.path()), before) << out;
+  }
+  const fs::path foreign = dir.path() / "mine";
+  fs::create_directories(foreign);
+  std::ofstream(foreign / "thesis.tex") << "mine";
+  const auto r = run_jointscan("process \"" + scans.string() + "\" -o \"" + foreign.string() + "\" --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("did not write"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(foreign / "thesis.tex"));
+
+  // Inside the scan folder is fine (scans are read from the folder itself, not its subfolders),
+  // and a second run replaces the first one's output.
+  const std::string inside = (scans / "out").string();
+  for (int run = 0; run < 2; ++run) {
+    const auto ok = run_jointscan("process \"" + scans.string() + "\" -o \"" + inside + "\" --quiet");
+    EXPECT_TRUE(ok.exit_code == 0 || ok.exit_code == 1) << ok.err;
+    EXPECT_TRUE(fs::exists(scans / "out" / "report.json"));
+    const json report = read_json(scans / "out" / "report.json");
+    EXPECT_EQ(report["input"]["scans"].size(), 2u) << "run " << run;
+  }
+  auto after = contents_under(dir.path());
+  for (auto it = after.begin(); it != after.end();)
+    it = it->first.rfind("scans/out/", 0) == 0 ? after.erase(it) : std::next(it);
+  after.erase("mine/thesis.tex");
+  EXPECT_EQ(after, before);
 }
 
 TEST(ProcessBadInput, UnwritableOutputFolder) {

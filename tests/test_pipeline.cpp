@@ -113,33 +113,87 @@ TEST(Report, RigidJointHasNullAxisKeys) {
   EXPECT_TRUE(j["parts"].contains("moving"));
 }
 
-TEST(StagedFolder, NothingLeftUnlessCommittedAndReplacesWhole) {
+namespace fs = std::filesystem;
+
+void commit_files(const std::string& out, const std::string& input, const std::vector<std::string>& files) {
+  StagedFolder staged(out, input);
+  for (const auto& f : files) std::ofstream(staged.file(f)) << f;
+  staged.commit();
+}
+
+std::size_t entries(const fs::path& dir) {
+  return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+TEST(StagedFolder, NothingLeftUnlessCommitted) {
   test::TempDir dir("staged");
+  {
+    StagedFolder staged(dir.file("out"), "");
+    std::ofstream(staged.file("report.json")) << "{}";
+  }
+  EXPECT_FALSE(fs::exists(dir.file("out")));
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+}
+
+TEST(StagedFolder, ReplacesAPreviousOutputWholeAndAnEmptyFolder) {
+  test::TempDir dir("staged_replace");
   const std::string out = dir.file("out");
-  {
-    StagedFolder staged(out);
-    std::ofstream(staged.file("report.json")) << "{}";
+  fs::create_directories(out);
+  commit_files(out, "", {"report.json", "labels/a.ply"});
+  EXPECT_TRUE(fs::exists(dir.file("out/labels/a.ply")));
+  std::ifstream marker(dir.file(std::string("out/") + kOutputMarker));
+  std::string listed((std::istreambuf_iterator<char>(marker)), std::istreambuf_iterator<char>());
+  EXPECT_NE(listed.find("labels/a.ply\n"), std::string::npos) << listed;
+  EXPECT_NE(listed.find("report.json\n"), std::string::npos) << listed;
+  commit_files(out, "", {"report.json"});
+  EXPECT_TRUE(fs::exists(dir.file("out/report.json")));
+  EXPECT_FALSE(fs::exists(dir.file("out/labels/a.ply")));
+  EXPECT_EQ(entries(dir.path()), 1u);  // no temporary folder left beside it
+}
+
+TEST(StagedFolder, RefusesAFolderItDidNotWrite) {
+  test::TempDir dir("staged_foreign");
+  const std::string out = dir.file("out");
+  fs::create_directories(out);
+  std::ofstream(dir.file("out/thesis.tex")) << "mine";
+  EXPECT_THROW(StagedFolder(out, ""), InputError);
+  EXPECT_TRUE(fs::exists(dir.file("out/thesis.tex")));
+  EXPECT_EQ(entries(dir.path()), 1u);
+}
+
+TEST(StagedFolder, RefusesAPreviousOutputHoldingAFileItDidNotWrite) {
+  test::TempDir dir("staged_added");
+  const std::string out = dir.file("out");
+  commit_files(out, "", {"report.json"});
+  std::ofstream(dir.file("out/notes.txt")) << "mine";
+  try {
+    StagedFolder staged(out, "");
+    FAIL() << "replaced a folder holding notes.txt";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("notes.txt"), std::string::npos) << e.what();
   }
-  EXPECT_FALSE(std::filesystem::exists(out));
-  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
-  std::filesystem::create_directories(out);
-  std::ofstream(dir.file("out/stale.txt")) << "old";
-  {
-    StagedFolder staged(out);
-    std::ofstream(staged.file("report.json")) << "{}";
-    staged.commit();
-  }
-  EXPECT_TRUE(std::filesystem::exists(dir.file("out/report.json")));
-  EXPECT_FALSE(std::filesystem::exists(dir.file("out/stale.txt")));
-  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()),
-                          std::filesystem::directory_iterator()), 1);
+  EXPECT_TRUE(fs::exists(dir.file("out/notes.txt")));
+  EXPECT_TRUE(fs::exists(dir.file("out/report.json")));
+}
+
+TEST(StagedFolder, RefusesTheInputFolderAndFoldersHoldingIt) {
+  test::TempDir dir("staged_input");
+  const std::string scans = dir.file("data/scans");
+  fs::create_directories(scans);
+  for (const std::string& out : {scans, scans + "/", scans + "/.", dir.file("data"), dir.file("data/../data"),
+                                 dir.path().string()})
+    EXPECT_THROW(StagedFolder(out, scans), InputError) << out;
+  EXPECT_EQ(entries(scans), 0u);
+  EXPECT_EQ(entries(dir.path()), 1u);
+  commit_files(scans + "/out", scans, {"report.json"});  // inside it is fine: scans are read non-recursively
+  EXPECT_TRUE(fs::exists(scans + "/out/report.json"));
 }
 
 TEST(StagedFolder, FileInTheWayIsAnInputError) {
   test::TempDir dir("staged_file");
   std::ofstream(dir.file("f")) << "x";
-  EXPECT_THROW(StagedFolder(dir.file("f")), InputError);
-  EXPECT_THROW(StagedFolder(dir.file("f/out")), InputError);
+  EXPECT_THROW(StagedFolder(dir.file("f"), ""), InputError);
+  EXPECT_THROW(StagedFolder(dir.file("f/out"), ""), InputError);
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
+#include <optional>
+#include <set>
 
 #include "jointscan/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
@@ -14,22 +17,103 @@ namespace jointscan::pipeline {
 namespace fs = std::filesystem;
 
 namespace {
-fs::path sibling(const fs::path& out, const std::string& tag) {
+
+// A new, empty sibling folder of `out` named ".NAME.TAG-PID[-K]": created here, so that
+// removing it later removes only what we put there.
+fs::path new_sibling(const fs::path& out, const std::string& tag) {
   const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-  return parent / ("." + out.filename().string() + "." + tag + "-" + std::to_string(::getpid()));
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  const std::string stem = "." + out.filename().string() + "." + tag + "-" + std::to_string(::getpid());
+  for (int k = 0; k < 1000; ++k) {
+    const fs::path candidate = parent / (k == 0 ? stem : stem + "-" + std::to_string(k));
+    if (fs::create_directory(candidate, ec)) return candidate;
+    if (ec) break;  // not "exists": permissions, a file in the way
+  }
+  throw InputError(located(out.string(), 0, "cannot create the output folder (a new folder beside it)" +
+                                                (ec ? ": " + ec.message() : std::string())));
 }
+
+// True when `inner` is `outer` or lies inside it (both absolute and normal).
+bool is_within(const fs::path& inner, const fs::path& outer) {
+  auto o = outer.begin(), i = inner.begin();
+  for (; o != outer.end(); ++o, ++i)
+    if (o->empty()) continue;  // a trailing separator
+    else if (i == inner.end() || *i != *o) return false;
+  return true;
+}
+
+fs::path resolved(const std::string& path) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec);
+  return (ec ? fs::absolute(path).lexically_normal() : p);
+}
+
+// The files a marker lists (relative paths), or nullopt without a readable marker.
+std::optional<std::set<std::string>> marked_files(const fs::path& dir) {
+  std::ifstream in(dir / kOutputMarker);
+  if (!in) return std::nullopt;
+  std::set<std::string> files;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#') files.insert(line);
+  return files;
+}
+
+// Every regular file and link under `dir`, relative to it; other entries (folders excepted)
+// are reported as foreign with a trailing "?".
+std::vector<std::string> files_under(const fs::path& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, fs::directory_options::none, ec), end; !ec && it != end;
+       it.increment(ec)) {
+    const fs::file_status st = it->symlink_status(ec);
+    if (fs::is_directory(st)) continue;
+    const std::string rel = it->path().lexically_relative(dir).generic_string();
+    files.push_back(fs::is_regular_file(st) ? rel : rel + "?");
+  }
+  if (ec) throw InputError(located(dir.string(), 0, "cannot list the output folder: " + ec.message()));
+  return files;
+}
+
 }  // namespace
 
-StagedFolder::StagedFolder(const std::string& out_dir) {
+void check_replaceable_output(const std::string& out_dir, const std::string& input_dir) {
+  const fs::path out = resolved(out_dir);
+  if (!input_dir.empty()) {
+    const fs::path in = resolved(input_dir);
+    if (is_within(in, out))
+      throw InputError(located(out_dir, 0, in == out ? "is the scan folder: the outputs would replace the scans; "
+                                                       "choose another output folder"
+                                                     : "contains the scan folder " + input_dir +
+                                                           ": replacing it would delete the scans; choose "
+                                                           "another output folder"));
+  }
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(out, ec);
+  if (!fs::exists(st)) return;
+  if (!fs::is_directory(st)) throw InputError(located(out_dir, 0, "output path exists and is not a folder"));
+  const std::vector<std::string> present = files_under(out);
+  if (present.empty()) return;
+  const auto marked = marked_files(out);
+  if (!marked)
+    throw InputError(located(out_dir, 0, "is a folder that jointscan did not write (not empty, no " +
+                                             std::string(kOutputMarker) +
+                                             " marker): it is not replaced; choose a new or empty output folder"));
+  for (const std::string& f : present)
+    if (f != kOutputMarker && !marked->count(f))
+      throw InputError(located(out_dir, 0, "holds " + f + ", which jointscan did not write: the folder is not "
+                                           "replaced; move that file away or choose another output folder"));
+}
+
+StagedFolder::StagedFolder(const std::string& out_dir, const std::string& input_dir) {
   fs::path out = fs::path(out_dir).lexically_normal();
   if (out.filename().empty()) out = out.parent_path();  // "dir/" -> "dir"
+  if (out.filename() == "." || out.filename() == "..") out = resolved(out_dir);  // "dir/." -> its name
   out_dir_ = out.string();
+  check_replaceable_output(out_dir_, input_dir);
+  staging_ = new_sibling(out, "tmp").string();
   std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
-    throw InputError(located(out_dir_, 0, "output path exists and is not a folder"));
-  staging_ = sibling(out, "tmp").string();
-  fs::remove_all(staging_, ec);
-  if (!fs::create_directories(fs::path(staging_) / "labels", ec) || ec)
+  if (!fs::create_directory(fs::path(staging_) / "labels", ec) || ec)
     throw InputError(located(out_dir_, 0, "cannot create the output folder" +
                                                (ec ? ": " + ec.message() : std::string())));
 }
@@ -45,18 +129,25 @@ std::string StagedFolder::file(const std::string& relative) const {
 }
 
 void StagedFolder::commit() {
+  const std::vector<std::string> staged = files_under(staging_);
+  write_file_atomically(file(kOutputMarker), [&](std::ostream& out) {
+    out << "# written by jointscan; this folder is replaced whole by the next output written here\n";
+    for (const std::string& f : staged) out << f << '\n';
+  });
+  check_replaceable_output(out_dir_, "");  // it may have changed during the run
   std::error_code ec;
-  const fs::path old = sibling(out_dir_, "old");
   const bool replacing = fs::exists(out_dir_, ec);
+  fs::path old;
   if (replacing) {
-    fs::remove_all(old, ec);
-    fs::rename(out_dir_, old, ec);
+    old = new_sibling(out_dir_, "old");
+    fs::rename(out_dir_, old / "previous", ec);
     if (ec) throw InputError(located(out_dir_, 0, "cannot replace the folder: " + ec.message()));
   }
   fs::rename(staging_, out_dir_, ec);
   if (ec) {
     std::error_code ignored;
-    if (replacing) fs::rename(old, out_dir_, ignored);
+    if (replacing) fs::rename(old / "previous", out_dir_, ignored);
+    fs::remove(old, ignored);
     throw InputError(located(out_dir_, 0, "cannot move the results into place: " + ec.message()));
   }
   committed_ = true;

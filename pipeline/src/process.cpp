@@ -470,7 +470,7 @@ std::vector<int> other_chain_roots(int n, int reference) {
 ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   const Progress progress(opt.quiet);
   const int threads = std::max(1, opt.threads);
-  StagedFolder staged(opt.out_dir);  // fails early for an output folder that cannot be written
+  StagedFolder staged(opt.out_dir, opt.scan_dir);  // fails early for an output folder that may not or cannot be written
 
   // 1. read
   ScanFolder folder = read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress);
