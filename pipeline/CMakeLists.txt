@@ -1,5 +1,6 @@
 # A folder of scans -> joint, part meshes, axis overlay, labels, poses (`jointscan process`).
 add_library(jointscan_pipeline
+  src/background.cpp
   src/base_chain.cpp
   src/greedy_mesh.cpp
   src/joint_estimate.cpp

@@ -1,6 +1,7 @@
 # Scans + base alignment -> base / moving / unassigned label per point (differencing with
 # free-space visibility, evidence over all scan pairs, spatial regularisation by a minimum graph cut).
 add_library(jointscan_segmentation
+  src/background_planes.cpp
   src/graph_cut.cpp
   src/motion_segmentation.cpp
   src/view_depth_map.cpp
@@ -9,4 +10,4 @@ target_include_directories(jointscan_segmentation PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_include_directories(jointscan_segmentation SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_segmentation
   PUBLIC jointscan_registration Eigen3::Eigen Threads::Threads
-  PRIVATE ${PCL_KDTREE_LIBRARIES})
+  PRIVATE ${PCL_KDTREE_LIBRARIES} ${PCL_SAMPLE_CONSENSUS_LIBRARIES})

@@ -189,6 +189,39 @@ TEST(ProcessCabinet, ScansOffTheJointArePlacedUnderIt) {
   expect_ground_truth(dir.file("scans"), dir.file("out"));
 }
 
+// The pliers moved about on a table that stays put before the sensor (simulate --table
+// --reposition): the table is found as background in every scan and left out, so the chain does
+// not take it for the base nor the object for its moving part; none of its points is labelled
+// the moving part. Measured (seed 2): axis 0.15 deg, position 0.16%, worst angle 0.08 deg,
+// labels 96.7% (the table sliver at the parts' rim goes with the table).
+TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
+  TempDir dir("process_table");
+  const auto result = simulate_and_process(
+      dir, "--object builtin:pliers --scans 8 --reposition --reposition-deg 15 --width 400 --height 300 --seed 2 --table");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const json report = read_json(dir.path() / "out" / "report.json");
+  bool named = false;
+  for (const auto& w : report["warnings"]) named |= w.get<std::string>().rfind("points on background planes", 0) == 0;
+  EXPECT_TRUE(named) << report["warnings"];
+  std::size_t table = 0, table_moving = 0;
+  for (const auto& s : report["scans"]) {
+    const std::string file = s["file"];
+    const jointscan::PointCloud input = jointscan::read_ply(dir.file("scans/" + file));
+    const jointscan::PointCloud labelled = jointscan::read_ply(dir.file("out/labels/" + file));
+    ASSERT_EQ(labelled.labels.size(), input.size()) << file;
+    for (std::size_t k = 0; k < input.size(); ++k)
+      if (input.labels[k] == 3) ++table, table_moving += labelled.labels[k] == 1;
+  }
+  EXPECT_GT(table, 100000u);
+  EXPECT_LT(table_moving, 0.001 * table) << table_moving << " of " << table;
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(dir.file("scans"), dir.file("out"));
+  ASSERT_TRUE(score.has_axis) << score.type;
+  EXPECT_LE(score.axis_error_deg, 0.5);
+  EXPECT_LE(score.position_error_fraction, 0.005);
+  EXPECT_LE(score.max_angle_error_deg, 0.5);
+  EXPECT_GE(score.label_accuracy, 0.95);
+}
+
 // Issue 6's dishwasher set: the CAD dishwasher of ../shared/data, 8 scans with the door from 0
 // to 80 deg, the object moved by up to 20 deg and 5 cm between scans. The door is seen from
 // outside in the first two scans and from inside in the last four. Registered one part at a

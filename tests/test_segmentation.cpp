@@ -7,6 +7,7 @@
 #include <random>
 
 #include "jointscan/registration/local_geometry.hpp"
+#include "jointscan/segmentation/background_planes.hpp"
 #include "jointscan/segmentation/graph_cut.hpp"
 #include "jointscan/segmentation/motion_segmentation.hpp"
 #include "jointscan/segmentation/view_depth_map.hpp"
@@ -217,3 +218,55 @@ TEST(MotionSegmenter, NoJointMotionGivesNoMovingPart) {
 }
 
 }  // namespace
+
+// Background planes against the simulator's labels: the table under each builtin object
+// (label 3) is found and masked, the objects' own faces are not (no table: no background).
+struct BackgroundScore {
+  std::size_t table = 0, table_found = 0, object = 0, object_masked = 0;
+};
+BackgroundScore background_score(const std::string& name, bool table, int seed) {
+  const sim::ArticulatedObject object = sim::builtin_object(name);
+  sim::ScanPlan plan;
+  plan.joint_values = sim::default_joint_values(object, 4);
+  plan.table = table;
+  plan.reposition = true;
+  plan.seed = seed;
+  sim::PinholeCamera camera;
+  camera.width = 240;
+  camera.height = 180;
+  const sim::SensorSetup setup = sim::default_sensor_setup(object, plan, camera);
+  const sim::ScanSession session = sim::simulate_session(object, setup, plan, true, true);
+  BackgroundScore score;
+  for (const auto& scan : session.scans) {
+    const auto& points = scan.cloud.points;
+    const auto geometry = registration::estimate_local_geometry(points);
+    const double inlier_distance =
+        std::max(4.0 * geometry.noise_sigma, 0.5 * registration::estimate_point_spacing(points));
+    const segmentation::Background background = segmentation::find_background_planes(points, inlier_distance);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const int label = scan.cloud.labels[k];
+      if (label == sim::kLabelTable) score.table++, score.table_found += background.mask[k];
+      if (label == sim::kLabelBase || label == sim::kLabelMoving) score.object++, score.object_masked += background.mask[k];
+    }
+  }
+  return score;
+}
+
+TEST(BackgroundPlanes, TableUnderEachObjectFoundAndTheObjectKept) {
+  for (const std::string name : {"pliers", "laptop", "cabinet"}) {
+    const BackgroundScore s = background_score(name, true, 3);
+    ASSERT_GT(s.table, 0u) << name;
+    EXPECT_GT(s.table_found, 0.95 * s.table) << name << ": " << s.table_found << " of " << s.table;
+    // Only the object's points within the inlier distance of the table (its bottom rim).
+    EXPECT_LT(s.object_masked, 0.02 * s.object) << name << ": " << s.object_masked << " of " << s.object;
+  }
+}
+
+TEST(BackgroundPlanes, NoneOnAnIsolatedObject) {
+  // The laptop's base under its screen and the cabinet's faces are planes too, with the rest of
+  // the object in front of them or behind them; neither surrounds the object's shadow.
+  for (const std::string name : {"pliers", "laptop", "cabinet"}) {
+    const BackgroundScore s = background_score(name, false, 5);
+    EXPECT_EQ(s.object_masked, 0u) << name << ": " << s.object_masked << " of " << s.object;
+  }
+}

@@ -35,6 +35,7 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
   std::vector<std::vector<std::uint8_t>> on_chain(n);  // each scan's points on the chained part
   std::vector<char> placed(n, 0);
   placed[r] = 1;
+  std::vector<double> link_sigma(n, 0.0);
   std::vector<std::string> apart;
   for (int i : order) {
     const int nb = kept_towards_reference(i, r, placed);  // skip scans left out
@@ -72,8 +73,12 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
                               match_distance, fit, threads);
       T_nb_from_i = fit.T_target_from_source;
       on_chain[i] = points_on(scans[i].cloud, part, T_nb_from_i, match_distance);
+      link_sigma[i] = surface_fit(subsample(part_points(scans[i].cloud, on_chain[i]), kRegistrationPoints), chained,
+                                part, T_nb_from_i, match_distance).robust_sigma;
     } else {
       on_chain[i] = points_on(scans[i].cloud, targets[nb], T_nb_from_i, match_distance);
+      link_sigma[i] = surface_fit(subsample(part_points(scans[i].cloud, on_chain[i]), kRegistrationPoints),
+                                scans[nb].cloud, targets[nb], T_nb_from_i, match_distance).robust_sigma;
     }
     T_root_from_base[i] = T_root_from_base[nb] * T_nb_from_i;
   }
@@ -84,7 +89,7 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
       throw NoResultError("the scans do not overlap each other: " + list);
     warnings->push_back("skipped scans that do not overlap their neighbouring scan: " + list);
   }
-  return {T_root_from_base, placed};
+  return {T_root_from_base, placed, link_sigma};
 }
 
 }  // namespace jointscan::pipeline

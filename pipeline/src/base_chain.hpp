@@ -21,9 +21,14 @@ namespace jointscan::pipeline {
 // `match_distance` is the distance within which two scans' points count as one surface. A scan
 // that overlaps no scan nearer the root is not placed, and named in a warning; NoResultError
 // when fewer than 2 scans are placed.
+//
+// `link_sigma` is each placed scan's fit to its neighbour under its link (the robust sigma of
+// surface_fit, an even subsample of its points on the chained part): how closely two scans of
+// one rigid part agree, measured on the part every link follows. The fit check scales by it.
 struct BaseChain {
   std::vector<Eigen::Isometry3d> T_root_from_base;  // per scan, root the frame of scans[root]
   std::vector<char> placed;                          // per scan (the root's is set)
+  std::vector<double> link_sigma;                    // per scan (0 for the root and scans not placed)
 };
 BaseChain align_base_chain(const std::vector<Scan>& scans, int root, double spacing, double match_distance,
                            int threads, const Progress& progress, std::vector<std::string>* warnings);

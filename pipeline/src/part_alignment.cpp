@@ -116,6 +116,28 @@ std::vector<std::uint8_t> points_on(const PointCloud& source, const PreparedTarg
   return on;
 }
 
+SurfaceFit surface_fit(const PointCloud& source, const PointCloud& model, const PreparedTarget& target,
+                       const Eigen::Isometry3d& T_model_from_source, double distance) {
+  if (source.size() == 0) return {};
+  std::vector<Eigen::Vector3d> queries;
+  for (const auto& p : source.points) queries.push_back(T_model_from_source * p);
+  std::vector<int> index;
+  std::vector<double> d2;
+  target.nearest_within(queries, distance, &index, &d2, 1);
+  std::vector<double> residuals;
+  double sum2 = 0;
+  for (std::size_t k = 0; k < queries.size(); ++k) {
+    if (index[k] < 0) continue;
+    residuals.push_back(std::abs(model.normals[index[k]].dot(queries[k] - model.points[index[k]])));
+    sum2 += residuals.back() * residuals.back();
+  }
+  if (residuals.empty()) return {};
+  const auto median = residuals.begin() + residuals.size() / 2;
+  std::nth_element(residuals.begin(), median, residuals.end());
+  return {std::sqrt(sum2 / residuals.size()), 1.4826 * *median,
+          static_cast<double>(residuals.size()) / queries.size()};
+}
+
 Fit best_registration(const PointCloud& source, double source_noise, const PreparedTarget& target,
                       const std::vector<Eigen::Isometry3d>& starts, double match_distance,
                       Fit best, int threads) {

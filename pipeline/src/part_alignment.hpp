@@ -29,6 +29,17 @@ registration::TargetOptions target_options(int threads);
 std::vector<std::uint8_t> points_on(const PointCloud& source, const PreparedTarget& target,
                                     const Eigen::Isometry3d& T_target_from_source, double distance);
 
+// How closely T_model_from_source puts `source` on `model` (prepared as `target`): over the
+// source points within `distance` of a model point, the RMS point-to-plane distance (the
+// nearest model point's normal) and its robust counterpart 1.4826 x the median absolute one
+// (which points of another surface within the distance do not inflate), and the fraction of
+// the source points within it (all 0 for none).
+struct SurfaceFit {
+  double rms = 0, robust_sigma = 0, overlap = 0;
+};
+SurfaceFit surface_fit(const PointCloud& source, const PointCloud& model, const PreparedTarget& target,
+                       const Eigen::Isometry3d& T_model_from_source, double distance);
+
 struct Fit {
   Eigen::Isometry3d T_target_from_source = Eigen::Isometry3d::Identity();
   double score = -1;  // fraction of the source points within the match distance of the target

@@ -103,28 +103,20 @@ void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels,
   for (int i = 0; i < n; ++i) (*T_ref_from_scan)[i] = gauge * refined[i];
 }
 
-std::vector<double> part_fit_rms(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,
-                                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance,
-                                 int threads) {
+PartFit part_fit(const std::vector<Scan>& scans, const ScanLabels& labels, std::int32_t part,
+                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance, int threads) {
   const int n = static_cast<int>(scans.size());
   const std::vector<PointCloud> parts = part_subsamples(scans, labels, part);
-  std::vector<double> rms(n, 0.0);
+  PartFit fit{std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
   segmentation::parallel_for(n, threads, [&](int i) {
     const PointCloud model = leave_one_out_model(parts, T_ref_from_scan, i);
     if (parts[i].size() == 0 || model.size() < kMinScanPoints) return;
     const PreparedTarget target(model, target_options(1));
-    std::vector<Eigen::Vector3d> queries;
-    for (const auto& p : parts[i].points) queries.push_back(T_ref_from_scan[i] * p);
-    std::vector<int> index;
-    std::vector<double> d2;
-    target.nearest_within(queries, match_distance, &index, &d2, 1);
-    double sum2 = 0;
-    std::size_t count = 0;
-    for (std::size_t k = 0; k < queries.size(); ++k)
-      if (index[k] >= 0) sum2 += std::pow(model.normals[index[k]].dot(queries[k] - model.points[index[k]]), 2), ++count;
-    if (count > 0) rms[i] = std::sqrt(sum2 / count);
+    const SurfaceFit on_model = surface_fit(parts[i], model, target, T_ref_from_scan[i], match_distance);
+    fit.rms[i] = on_model.rms;
+    fit.overlap[i] = on_model.overlap;
   });
-  return rms;
+  return fit;
 }
 
 }  // namespace jointscan::pipeline

@@ -53,9 +53,12 @@ void refine_part_poses(const std::vector<Scan>& scans, const segmentation::ScanL
 
 // Per scan, how well its final pose puts its points of a part on the other scans' points of
 // it: the RMS point-to-plane distance (the nearest model point's normal) over the points within
-// the match distance of the leave-one-out model; 0 for a scan without such points.
-std::vector<double> part_fit_rms(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, std::int32_t part,
-                                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance,
-                                 int threads);
+// the match distance of the leave-one-out model, and the fraction of its points that are
+// (its overlap); both 0 for a scan without such points.
+struct PartFit {
+  std::vector<double> rms, overlap;  // per scan
+};
+PartFit part_fit(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, std::int32_t part,
+                 const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance, int threads);
 
 }  // namespace jointscan::pipeline

@@ -15,6 +15,7 @@
 #include "jointscan/segmentation/motion_segmentation.hpp"
 #include "jointscan/segmentation/parallel_for.hpp"
 #include "articulated_placement.hpp"
+#include "background.hpp"
 #include "base_chain.hpp"
 #include "part_alignment.hpp"
 #include "part_tracking.hpp"
@@ -42,9 +43,10 @@ constexpr double kMaxJointResidualMatches = 1.0;
 // of the reference scan's bounding-box diagonal) is no result: a helical or cylindrical joint
 // fits the poses of a failed tracking with an axis anywhere (good tracking: under 1%).
 constexpr double kMaxAxisPointSigmaFraction = 0.05;
-// A scan whose part lies farther from the other scans' points of it than this many sensor-noise
-// sigmas (RMS, part_fit_rms) has its part poses wrong: no joint from them.
-constexpr double kMaxFitRmsNoise = 2.0;
+// A scan whose part lies farther from the other scans' points of it (RMS, part_fit) than this
+// many sensor-noise sigmas, or this many times the chain's agreement where that is more
+// (max_fit_rms), has its part poses wrong: no joint from them.
+constexpr double kMaxFitRmsNoise = 2.0, kMaxFitRmsLinks = 1.0;
 // The free refinement of the part poses drifted from the joint-constrained fit (see
 // prefer_constrained_joint) when it moves some scan's part by more than this many sensor-noise
 // sigmas (RMS) and the axis by more than this many of the estimate's own 1-sigma.
@@ -256,6 +258,46 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
   return {};
 }
 
+// The fit check's limit on a scan's part fit (part_fit: its points against the other scans'
+// points of the part, RMS): kMaxFitRmsNoise sensor-noise sigmas, where the scans agree to
+// their noise (a right fit is 0.5 to 2 sigma: the residuals run along the normal, the noise
+// along the ray), or else how closely two neighbouring scans agree on the part the chain
+// follows (the median over the chain's links of link_sigma), where real scans disagree by
+// more (a real scanner's calibration and depth-scale errors; the Stanford bunny's scans
+// disagree by twice their noise). A part fit against the merged model of all the other scans
+// is closer than a fit to one neighbour when the poses are right; one beyond it has poses
+// worse than what two scans alone fix. The links are measured before any part pose is judged,
+// so that poses gone wrong after the chain cannot loosen the check on themselves.
+double chain_agreement(const BaseChain& chain) {
+  std::vector<double> sigma;
+  for (std::size_t i = 0; i < chain.link_sigma.size(); ++i)
+    if (chain.placed[i] && chain.link_sigma[i] > 0) sigma.push_back(chain.link_sigma[i]);
+  if (sigma.empty()) return 0.0;
+  std::nth_element(sigma.begin(), sigma.begin() + sigma.size() / 2, sigma.end());
+  return sigma[sigma.size() / 2];
+}
+double max_fit_rms(double chain_agreement, double noise) {
+  return std::max(kMaxFitRmsNoise * noise, kMaxFitRmsLinks * chain_agreement);
+}
+
+// The worst part fit of any scan beyond `limit` (worst_scan -1 when every fit is within): a
+// part slid along a surface it shares with the other part (a door flush with its frame) leaves
+// more.
+struct FitCheck {
+  int worst_scan = -1;
+  bool worst_is_base = false;
+  double worst_rms = 0;
+};
+FitCheck fit_check(const PartFit& base, const PartFit& moving, double limit) {
+  FitCheck check;
+  for (const PartFit* fit : {&base, &moving}) {
+    const auto worst = std::max_element(fit->rms.begin(), fit->rms.end());
+    if (worst != fit->rms.end() && *worst > limit && *worst > check.worst_rms)
+      check = {static_cast<int>(worst - fit->rms.begin()), fit == &base, *worst};
+  }
+  return check;
+}
+
 // Stages 3 to 6 (process.hpp) with the chain rooted at all[root], the results in the frame of
 // the reference scan all[reference].
 struct Analysis {
@@ -266,7 +308,8 @@ struct Analysis {
   std::vector<int> order;   // the scans in the estimate's (and the report's) order, the reference first
   JointEstimate joint;
   std::vector<double> angle_deg;  // per scan
-  std::vector<double> rms_base, rms_moving;  // per scan, each part's fit (part_fit_rms) when the joint stands
+  PartFit fit_base, fit_moving;  // per scan, each part's fit (part_fit) when the joint stands
+  double chain_agreement = 0;    // chain_agreement of the chain
   std::string no_joint;     // why there is no joint, or ""
   bool chain_failed = false;      // no_joint is a failed tracking, which a chain from another root may avoid
   std::vector<std::string> warnings;  // for the report and stderr, if this chain is the one chosen
@@ -276,6 +319,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   Analysis a;
   // 3. align every scan's dominant part onto the root (base_chain.hpp); the scans it places.
   const BaseChain chain = align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
+  a.chain_agreement = chain_agreement(chain);
   if (!chain.placed[reference]) {
     a.no_joint = "the chain from " + all[root].file + " does not place the reference scan " + all[reference].file;
     a.chain_failed = true;
@@ -429,22 +473,17 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     a.chain_failed = rejection.tracking_failed;
   }
   if (no_joint.empty()) {
-    // Under right part poses every scan's points of a part lie on the other scans' points of it
-    // to the sensor noise (0.5 to 2 sigma: the residuals run along the normal, the noise along
-    // the ray); a part slid along a surface it shares with the other part (a door flush with its
-    // frame) leaves more.
-    a.rms_base = part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-    a.rms_moving = part_fit_rms(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
-    for (const auto* rms : {&a.rms_base, &a.rms_moving}) {
-      const auto worst = std::max_element(rms->begin(), rms->end());
-      if (*worst > kMaxFitRmsNoise * noise) {
-        no_joint = "the part poses do not put the parts on each other's scans: " + scans[worst - rms->begin()].file +
-                   "'s " + (rms == &a.rms_base ? "base" : "moving part") + " lies " + fmt(*worst / noise, 1) +
-                   " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(kMaxFitRmsNoise, 1) +
-                   " where the poses are right), the part tracking failed";
-        a.chain_failed = true;
-        break;
-      }
+    a.fit_base = part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+    a.fit_moving = part_fit(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
+    const double limit = max_fit_rms(a.chain_agreement, noise);
+    const FitCheck check = fit_check(a.fit_base, a.fit_moving, limit);
+    if (check.worst_scan >= 0) {
+      no_joint = "the part poses do not put the parts on each other's scans: " + scans[check.worst_scan].file + "'s " +
+                 (check.worst_is_base ? "base" : "moving part") + " lies " + fmt(check.worst_rms / noise, 1) +
+                 " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(limit / noise, 1) +
+                 " where the poses are right: " + fmt(kMaxFitRmsNoise, 1) + ", or the neighbouring scans' agreement, " +
+                 fmt(a.chain_agreement / noise, 1) + "), the part tracking failed";
+      a.chain_failed = true;
     }
   }
   return a;
@@ -463,6 +502,49 @@ std::vector<int> other_chain_roots(int n, int reference) {
                    [&](int a, int b) { return std::abs(2 * a - (n - 1)) < std::abs(2 * b - (n - 1)); });
   if (roots.size() > kMaxOtherChainRoots) roots.resize(kMaxOtherChainRoots);
   return roots;
+}
+
+// Each labelled scan given back its background points (background.hpp): base where they stay
+// with the base, unassigned elsewhere, each scan's count and the moved ones in the report.
+void label_background(const std::vector<Scan>& all_scans, const std::vector<PointCloud>& input_clouds,
+                      const std::vector<std::vector<std::uint8_t>>& background, const std::vector<Scan>& scans,
+                      const std::vector<Eigen::Isometry3d>& T_ref_from_base, double match_distance,
+                      ProcessOutputs* out, Report* report) {
+  std::vector<PointCloud> own(scans.size());
+  std::vector<int> input_index(scans.size());
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    input_index[i] = static_cast<int>(
+        std::find_if(all_scans.begin(), all_scans.end(), [&](const Scan& s) { return s.file == scans[i].file; }) -
+        all_scans.begin());
+    own[i] = part_points(input_clouds[input_index[i]], background[input_index[i]]);
+  }
+  const std::vector<char> stays = background_stays_with_base(own, T_ref_from_base, match_distance);
+  std::string listed, with_base, moved;
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    if (own[i].size() == 0) continue;
+    const std::int32_t label = stays[i] ? kBase : segmentation::kUnassigned;
+    const PointCloud& input = input_clouds[input_index[i]];
+    const std::vector<std::uint8_t>& mask = background[input_index[i]];
+    PointCloud& labelled = out->labelled_scans[i].second;
+    PointCloud full;
+    full.points = input.points;
+    std::size_t object = 0;
+    for (std::size_t k = 0; k < input.size(); ++k) {
+      const bool on_background = mask[k];
+      full.labels.push_back(on_background ? label : labelled.labels[object]);
+      full.colors.push_back(on_background ? (stays[i] ? kBaseColor : kUnassignedColor) : labelled.colors[object]);
+      object += !on_background;
+    }
+    labelled = std::move(full);
+    std::string& group = stays[i] ? with_base : moved;
+    group += (group.empty() ? "" : ", ") + scans[i].file;
+    listed += (listed.empty() ? "" : ", ") + scans[i].file + " " + std::to_string(own[i].size());
+  }
+  if (listed.empty()) return;
+  report->warnings.push_back("points on background planes (floor, table, wall) left out of the parts: " + listed +
+                             (with_base.empty() ? "" : "; labelled base where they stay with it: " + with_base) +
+                             (moved.empty() ? "" : "; labelled unassigned where they do not (the object was moved "
+                                                   "on them) or no other scan shows them: " + moved));
 }
 
 }  // namespace
@@ -504,6 +586,19 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
   const double spacing = spacings[spacings.size() / 2];
   const double noise = noises[noises.size() / 2];
+
+  // 2b. background planes (background.hpp): left out of every stage, labelled at the end.
+  progress.report("background", "floor, table and wall planes of " + std::to_string(all_scans.size()) + " scans");
+  std::vector<PointCloud> input_clouds(all_scans.size());
+  std::vector<std::vector<std::uint8_t>> background(all_scans.size());
+  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+    input_clouds[i] = all_scans[i].cloud;
+    background[i] = remove_background(&all_scans[i]);
+  });
+  for (std::size_t i = 0; i < all_scans.size(); ++i)
+    if (all_scans[i].cloud.size() < kMinScanPoints)
+      throw InputError(located(all_scans[i].file, 0, "only " + std::to_string(all_scans[i].cloud.size()) +
+                                                         " points off the background planes (floor, table, wall)"));
 
   // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
   // roots (other_chain_roots) until one does not.
@@ -578,10 +673,15 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
         if (v == kMoving) v = kBase;
     T_ref_from_moving = T_ref_from_base;
   }
-  // Without a joint every point is the base's, and the moving part's RMS 0.
-  const std::vector<double> rms_base =
-      no_joint.empty() ? chosen.rms_base : part_fit_rms(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-  const std::vector<double> rms_moving = no_joint.empty() ? chosen.rms_moving : std::vector<double>(scans.size(), 0.0);
+  // Without a joint every point is the base's, and the moving part's fit 0.
+  const PartFit fit_base =
+      no_joint.empty() ? chosen.fit_base : part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+  const PartFit fit_moving = no_joint.empty() ? chosen.fit_moving
+                                              : PartFit{std::vector<double>(scans.size(), 0.0),
+                                                        std::vector<double>(scans.size(), 0.0)};
+  report.quality.noise_sigma = noise;
+  report.quality.chain_agreement = chosen.chain_agreement;
+  report.quality.max_fit_rms = max_fit_rms(chosen.chain_agreement, noise);
 
   // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;
@@ -594,8 +694,10 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     s.points = labels[i].size();
     s.points_base = count_label(labels[i], kBase);
     s.points_moving = count_label(labels[i], kMoving);
-    s.rms_base = rms_base[i];
-    s.rms_moving = rms_moving[i];
+    s.rms_base = fit_base.rms[i];
+    s.rms_moving = fit_moving.rms[i];
+    s.overlap_base = fit_base.overlap[i];
+    s.overlap_moving = fit_moving.overlap[i];
     base_model += s.points_base;
     moving_model += s.points_moving;
     report.scan_reports.push_back(s);
@@ -606,6 +708,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   // 7. meshes and files.
   progress.report("mesh", "part meshes and axis overlay");
   ProcessOutputs out = part_outputs(scans, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing);
+  label_background(all_scans, input_clouds, background, scans, T_ref_from_base, match_distance, &out, &report);
   out.report = report;
   progress.report("write", opt.out_dir);
   write_process_outputs(staged, out);

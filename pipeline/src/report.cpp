@@ -50,6 +50,21 @@ std::string report_json(const Report& report) {
                      {"rms_moving", s.rms_moving}});
   }
   out["scans"] = scans;
+  const QualityReport& q = report.quality;
+  json quality_scans = json::array();
+  for (const auto& s : report.scan_reports) {
+    auto in_sigmas = [&](double rms) { return q.noise_sigma > 0 ? json(rms / q.noise_sigma) : json(); };
+    quality_scans.push_back({{"file", s.file},
+                             {"fit_base_sigma", in_sigmas(s.rms_base)},
+                             {"fit_moving_sigma", in_sigmas(s.rms_moving)},
+                             {"overlap_base", s.overlap_base},
+                             {"overlap_moving", s.overlap_moving},
+                             {"fit_held", s.rms_base <= q.max_fit_rms && s.rms_moving <= q.max_fit_rms}});
+  }
+  out["quality"] = {{"noise_sigma", q.noise_sigma},
+                    {"chain_agreement", q.chain_agreement},
+                    {"max_fit_rms", q.max_fit_rms},
+                    {"scans", quality_scans}};
   out["parts"] = {
       {"base", {{"points", report.base_model_points}, {"mesh", "part_base.ply"}}},
       {"moving", {{"points", report.moving_model_points}, {"mesh", "part_moving.ply"}}}};

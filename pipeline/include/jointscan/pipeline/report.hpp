@@ -33,6 +33,16 @@ struct ScanReport {
   Eigen::Isometry3d pose_moving = Eigen::Isometry3d::Identity();  // moving model -> this scan
   std::size_t points = 0, points_base = 0, points_moving = 0;
   double rms_base = 0.0, rms_moving = 0.0;
+  // Fraction of the part's points within the match distance of the other scans' points of it.
+  double overlap_base = 0.0, overlap_moving = 0.0;
+};
+
+// How well the scans fit the result (report.json "quality"; docs/file-formats.md): the scales
+// the fit check measures the scans' part fits (rms_base, rms_moving) against, and its limit.
+struct QualityReport {
+  double noise_sigma = 0.0;      // the sensor noise (median over the scans of the local surface fits)
+  double chain_agreement = 0.0;  // how closely neighbouring scans agree on the base (robust sigma)
+  double max_fit_rms = 0.0;      // the fit check's limit: a part fit beyond it is a wrong pose
 };
 
 struct Report {
@@ -43,6 +53,7 @@ struct Report {
   JointReport joint;
   std::vector<ScanReport> scan_reports;
   std::size_t base_model_points = 0, moving_model_points = 0;
+  QualityReport quality;
   std::vector<std::string> warnings;
 };
 

@@ -1,0 +1,55 @@
+#include "background.hpp"
+
+#include <algorithm>
+
+#include "jointscan/segmentation/background_planes.hpp"
+#include "part_alignment.hpp"
+
+namespace jointscan::pipeline {
+
+std::vector<std::uint8_t> remove_background(Scan* scan) {
+  PointCloud& cloud = scan->cloud;
+  // On a plane: within the scan's surface tolerance (the segmentation's, process.cpp).
+  const double inlier_distance = std::max(4.0 * scan->noise, 0.5 * scan->spacing);
+  segmentation::Background background = segmentation::find_background_planes(cloud.points, inlier_distance);
+  if (background.planes.empty()) return background.mask;
+  std::vector<std::int32_t> new_index(cloud.size(), -1);
+  PointCloud object;
+  for (std::size_t k = 0; k < cloud.size(); ++k) {
+    if (background.mask[k]) continue;
+    new_index[k] = static_cast<std::int32_t>(object.points.size());
+    object.points.push_back(cloud.points[k]);
+    if (cloud.has_normals()) object.normals.push_back(cloud.normals[k]);
+  }
+  if (cloud.has_grid()) {
+    object.grid_rows = cloud.grid_rows;
+    object.grid_cols = cloud.grid_cols;
+    object.grid = cloud.grid;
+    for (auto& cell : object.grid)
+      if (cell >= 0) cell = new_index[cell];
+  }
+  cloud = std::move(object);
+  return background.mask;
+}
+
+std::vector<char> background_stays_with_base(const std::vector<PointCloud>& background,
+                                             const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                             double match_distance) {
+  const int n = static_cast<int>(background.size());
+  std::vector<char> stays(n, 0);
+  for (int i = 0; i < n; ++i) {
+    if (background[i].size() < kMinScanPoints) continue;
+    PointCloud others;
+    for (int j = 0; j < n; ++j)
+      if (j != i && background[j].size() >= kMinScanPoints)
+        append_points(others, subsample(background[j], kRegistrationPoints), T_ref_from_base[j]);
+    if (others.size() < kMinScanPoints) continue;
+    const PreparedTarget target(others, target_options(1));
+    const PointCloud own = subsample(background[i], kRegistrationPoints);
+    const std::size_t on = count_set(points_on(own, target, T_ref_from_base[i], match_distance));
+    stays[i] = on >= kMinStaticBackgroundFraction * own.size();
+  }
+  return stays;
+}
+
+}  // namespace jointscan::pipeline
