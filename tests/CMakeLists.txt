@@ -1,4 +1,4 @@
-# GoogleTest suite, run by ctest. Tests that need ../shared/data skip when it is absent.
+# GoogleTest suite, run by ctest. Tests that need JOINTSCAN_SHARED_DATA_DIR skip when it is absent.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -34,3 +34,7 @@ jointscan_test(test_registration SOURCES test_registration.cpp LIBS jointscan_re
 jointscan_test(test_cli_register SOURCES test_cli_register.cpp LIBS jointscan_io jointscan_estimation nlohmann_json::nlohmann_json)
 jointscan_test(test_ml SOURCES test_ml.cpp LIBS jointscan_estimation)
 jointscan_test(test_joint_types SOURCES test_joint_types.cpp LIBS jointscan_estimation)
+# The hand-derived Jacobians against finite differences: reaches the libraries' internal headers.
+jointscan_test(test_gradients SOURCES test_gradients.cpp LIBS jointscan_pipeline)
+target_include_directories(test_gradients PRIVATE
+  ${CMAKE_SOURCE_DIR}/estimation/src ${CMAKE_SOURCE_DIR}/registration/src ${CMAKE_SOURCE_DIR}/pipeline/src)

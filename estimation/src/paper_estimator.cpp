@@ -10,8 +10,12 @@
 #include <cstdio>
 #include <limits>
 
+#include "cost_functions.hpp"
+
 namespace jointscan {
 namespace {
+
+using cost_functions::AxisResidual;  // (9) in least-squares form
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 // Relative size below which a singular value of M's gap or of (11) counts as zero: far above
@@ -31,26 +35,6 @@ Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& v) {
   const Eigen::Vector3d e = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return v.cross(e).normalized();
 }
-
-// Residual R_i la - lb of the least-squares form of (9): |R la - lb|^2 = 2 (1 - lb^T R la).
-class AxisResidual final : public ceres::SizedCostFunction<3, 3, 3> {
- public:
-  explicit AxisResidual(const Eigen::Matrix3d& R) : R_(R) {}
-  bool Evaluate(double const* const* x, double* residuals, double** jacobians) const override {
-    const Eigen::Map<const Eigen::Vector3d> la(x[0]), lb(x[1]);
-    Eigen::Map<Eigen::Vector3d> r(residuals);
-    r = R_ * la - lb;
-    if (jacobians) {
-      using RowMajor3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
-      if (jacobians[0]) Eigen::Map<RowMajor3>{jacobians[0]} = R_;
-      if (jacobians[1]) Eigen::Map<RowMajor3>{jacobians[1]} = -RowMajor3::Identity();
-    }
-    return true;
-  }
-
- private:
-  Eigen::Matrix3d R_;
-};
 
 // Signed angle of the rotation R about unit axis (R must fix the axis), radians in (-pi, pi];
 // u is any unit vector perpendicular to the axis.
@@ -173,7 +157,8 @@ EstimateUncertainty estimate_uncertainty(const std::vector<RigidPose>& corrected
   u.rotation_noise_deg = sigma * kRadToDeg;
   u.translation_noise = sigma_t;
 
-  // Axis: the bound of method.md with the observed spread, 1 - Rbar^2.
+  // Axis: the bound 2 sigma^2 / (N (1 - Rbar^2)) (docs/method.md#error-bound) with the observed
+  // spread, 1 - Rbar^2.
   const double rbar = n > 0 ? std::abs(resultant) / n : 0.0;
   const double spread = 1.0 - rbar * rbar;
   u.axis_deg = 90.0;

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 
+#include "icp_jacobians.hpp"
 #include "jointscan/errors.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "parallel.hpp"
@@ -107,9 +108,8 @@ void match_start(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget
   }
 }
 
-// Weighted Gauss-Newton step (twist: rotation omega, translation dt, about the current pose).
-// Point-to-plane: r = n.(p' - q), dr/d(omega, dt) = [p' x n; n].
-// Point-to-point: e = p' - q, de/d(omega, dt) = [-[p']x, I].
+// Weighted Gauss-Newton step (twist: rotation omega, translation dt, about the current pose;
+// the residuals' derivatives in icp_jacobians.hpp).
 bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget& target,
                 const Matches& m, const std::vector<double>& w, ResidualMetric metric,
                 int threads, Vector6d* twist) {
@@ -126,15 +126,11 @@ bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget&
       const int j = m.target_index[i];
       if (metric == ResidualMetric::point_to_plane) {
         const Eigen::Vector3d& normal = m.surface[i].normal;
-        Vector6d J;
-        J << p.cross(normal), normal;
+        const Vector6d J = point_to_plane_jacobian(p, normal);
         A.selfadjointView<Eigen::Upper>().rankUpdate(J, w[i]);
         b -= w[i] * m.plane[i] * J;
       } else {
-        Eigen::Matrix<double, 3, 6> J;
-        J << -(Eigen::Matrix3d() << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0)
-                  .finished(),
-            Eigen::Matrix3d::Identity();
+        const Eigen::Matrix<double, 3, 6> J = point_to_point_jacobian(p);
         const Eigen::Vector3d e = p - q[j];
         A.selfadjointView<Eigen::Upper>().rankUpdate(J.transpose(), w[i]);
         b -= w[i] * J.transpose() * e;
