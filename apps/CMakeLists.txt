@@ -17,15 +17,15 @@ target_link_libraries(jointscan PRIVATE jointscan_registration)
 # Benchmarks (Release build): speed targets are measured here, never in unit tests.
 if(JOINTSCAN_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
-  # The paper's 9-condition simulation study, both methods (issue 2's speed target).
+  # The paper's 9-condition simulation study, both methods (target: under 5 s).
   add_executable(bench_montecarlo bench_montecarlo.cpp)
-  # 320 poses, all 7 joint types fitted and selected (issue 3's target: under 50 ms).
+  # 320 poses, all 7 joint types fitted and selected (target: under 50 ms).
   add_executable(bench_estimate bench_estimate.cpp)
   target_link_libraries(bench_estimate PRIVATE jointscan_estimation benchmark::benchmark)
   target_link_libraries(bench_montecarlo PRIVATE jointscan_estimation benchmark::benchmark)
   add_executable(bench_simulation bench_simulation.cpp)
   target_link_libraries(bench_simulation PRIVATE jointscan_simulation benchmark::benchmark)
-  # Our robust ICP vs PCL's ICP on the real bunny scans (issue 4's acceptance figures).
+  # Our robust ICP vs PCL's ICP on the real bunny scans (accuracy per pair).
   add_executable(bench_registration bench_registration.cpp)
   target_include_directories(bench_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_link_libraries(bench_registration PRIVATE jointscan_registration jointscan_io
@@ -33,10 +33,10 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   target_compile_definitions(bench_registration PRIVATE
     JOINTSCAN_SHARED_DATA_DIR="${JOINTSCAN_SHARED_DATA_DIR}" JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
   add_dependencies(bench_registration jointscan)
-  # The whole scan-to-joint pipeline on 8 simulated scans (issue 6's speed target).
+  # The whole scan-to-joint pipeline on 8 simulated scans (target: at most 15 s on 2 cores).
   add_executable(bench_process bench_process.cpp)
   target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
-  # How often the pipeline meets issue 6's figures over seeds of the testdata simulations.
+  # How often the pipeline meets the acceptance figures (docs/testing.md) over seeds of the testdata simulations.
   add_executable(bench_process_accuracy bench_process_accuracy.cpp)
   target_link_libraries(bench_process_accuracy PRIVATE jointscan_simulation)
   target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")

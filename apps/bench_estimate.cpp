@@ -1,5 +1,5 @@
 // Speed of `jointscan estimate`'s core: 320 poses, all 7 joint types fitted by SE(3) maximum
-// likelihood and selected by BIC (issue 3's target: under 50 ms), plus the coverage study of
+// likelihood and selected by BIC (target: under 50 ms), plus the coverage study of
 // the reported 1-sigma axis uncertainty.
 // Run: build/apps/bench_estimate                 (timings, Google Benchmark; the figure is
 //                                                  BM_SelectJointType's wall time on an idle machine)

@@ -1,5 +1,5 @@
 // Speed of the paper's simulation study: all 9 conditions x 1000 trials, methods paper and
-// method_a (issue 2's target: under 5 s). Run: build/apps/bench_montecarlo
+// method_a (target: under 5 s). Run: build/apps/bench_montecarlo
 #include <benchmark/benchmark.h>
 
 #include "jointscan/estimation/montecarlo.hpp"

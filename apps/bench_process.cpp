@@ -1,4 +1,4 @@
-// Benchmark of `jointscan process` (issue 6 speed target: 8 scans of ~30k points in <= 15 s
+// Benchmark of `jointscan process` (speed target: 8 scans of ~30k points in <= 15 s
 // wall on 2 cores). The scans are simulated once (builtin cabinet, door 0..80 deg, object
 // repositioned between scans) into a temporary folder; each iteration runs the whole pipeline
 // with 2 threads and writes its outputs. Extra argument: a scan folder to time instead.

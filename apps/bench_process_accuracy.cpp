@@ -1,8 +1,9 @@
-// How often `jointscan process` meets issue 6's figures: each testdata set's simulation
-// (testdata/README.md: the same `jointscan simulate` command) with seeds 1..N, every set
-// processed and scored against its ground truth (simulation/process_score.hpp), one line per
-// set and the share that meets. testdata/ holds seed 1 only, and one set cannot tell a method
-// that holds from one that happens to land in the right basin there.
+// How often `jointscan process` meets the acceptance figures (docs/testing.md#acceptance-figures):
+// each testdata set's simulation (testdata/README.md: the same `jointscan simulate` command)
+// with seeds 1..N, every set processed and scored against its ground truth
+// (simulation/process_score.hpp), one line per set and the share that meets. testdata/ holds
+// seed 1 only, and one set cannot tell a method that holds from one that happens to land in the
+// right basin there.
 //
 // usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]
 // (--keep leaves the simulated sets and outputs in the temporary folder it prints), or
@@ -73,10 +74,11 @@ int main(int argc, char** argv) {
         std::printf("%s: axis %.3f deg, position %.3f%% of %.4f, worst angle %.3f deg, labels %.2f%%: %s\n",
                     argv[3], score.axis_error_deg, 100 * score.position_error_fraction, score.object_diagonal,
                     score.max_angle_error_deg, 100 * score.label_accuracy,
-                    jointscan::sim::meets(score) ? "meets issue 6's figures" : "does not meet issue 6's figures");
+                    jointscan::sim::meets(score) ? "meets the acceptance figures"
+                                                 : "does not meet the acceptance figures");
       else
-        std::printf("%s: %s, no axis, labels %.2f%%: does not meet issue 6's figures\n", argv[3], score.type.c_str(),
-                    100 * score.label_accuracy);
+        std::printf("%s: %s, no axis, labels %.2f%%: does not meet the acceptance figures\n", argv[3],
+                    score.type.c_str(), 100 * score.label_accuracy);
       return 0;
     } catch (const std::exception& e) {
       std::cerr << "bench_process_accuracy: " << e.what() << "\n";
@@ -134,8 +136,8 @@ int main(int argc, char** argv) {
       results += scored && score.has_axis;
       print_row(set.object, seed, exit_code, scored ? &score : nullptr, wall);
     }
-    std::printf("%-8s meets issue 6's figures in %d of %d seeds (%d with an axis)\n", set.object.c_str(), met, seeds,
-                results);
+    std::printf("%-8s meets the acceptance figures in %d of %d seeds (%d with an axis)\n", set.object.c_str(), met,
+                seeds, results);
   }
   if (keep)
     std::cout << "sets and outputs kept in " << root << "\n";

@@ -1,8 +1,9 @@
-// Registration benchmark on the real Stanford bunny scans (../shared/data/stanford-bunny):
+// Registration benchmark on the real Stanford bunny scans (JOINTSCAN_SHARED_DATA_DIR/stanford-bunny):
 // our robust ICP (library and the whole `jointscan register` command) against PCL's
 // IterativeClosestPoint and IterativeClosestPointWithNormals, on the same pairs from the same
 // starts; plus the global alignment from the identity, an articulated case, random outliers
-// and the PLY reading speed. Prints one table per experiment (issue 4's acceptance figures).
+// and the PLY reading speed. Prints one table per experiment (the registration's acceptance
+// figures: docs/testing.md#benchmarks).
 //
 // usage: bench_registration [--data DIR] [--seeds N] [--pcl-seeds N] [--pcl-distance K]
 //          [--skip-pcl] [--verbose]

@@ -1,4 +1,4 @@
-// jointscan estimate POSES_FILE: revolute joint parameters from relative poses (SPEC.md).
+// jointscan estimate POSES_FILE: joint type and parameters from relative poses (docs/cli.md#estimate).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -44,7 +44,8 @@ nlohmann::json estimate_json(const RevoluteEstimate& e, const PoseFile& file) {
                       {"rotation_noise_deg", u.rotation_noise_deg},
                       {"translation_noise", u.translation_noise},
                       {"method",
-                       "axis: bound of method.md with noise and angle spread from the residuals; "
+                       "axis: the bound sqrt(2 sigma^2 / (N (1 - Rbar^2))) with noise and angle spread from the "
+                       "residuals; "
                        "centers: first-order propagation of the translation residual noise "
                        "through (11), distance from the true axis line"}};
   const double mean_cost = e.poses.empty() ? 0.0
@@ -73,9 +74,9 @@ bool has_center(JointType t) {
          t == JointType::spherical;
 }
 
-// The selected joint over the paper's keys (SPEC.md): type, parameters of the winner (meaning of
-// axis_* / center_* per type: joint_models.hpp), its angles, residuals, outliers, uncertainty,
-// and every candidate with its score under `models`. The paper's estimate stays under "paper".
+// The selected joint over the paper's keys (docs/file-formats.md#estimate-json): type, parameters
+// of the winner (meaning of axis_* / center_* per type: joint_models.hpp), its angles, residuals,
+// outliers, uncertainty, and every candidate with its score under `models`. The paper's estimate stays under "paper".
 void apply_selection(nlohmann::json& j, const JointSelection& sel) {
   const JointFit& w = sel.best();
   nlohmann::json paper = {{"axis_A", j["axis_A"]}, {"axis_B", j["axis_B"]}, {"center_A", j["center_A"]},
@@ -195,7 +196,8 @@ int run_estimate(int argc, char** argv) {
       "from part B: every joint type (rigid, prismatic, revolute, helical, cylindrical,\n"
       "spherical, planar) is fitted by SE(3) maximum likelihood from the paper's closed form\n"
       "(cost (9), centers by (11)) and the type is selected by BIC. For prismatic the direction\n"
-      "is in axis_A/axis_B, for planar the plane normal. Exit 1 for fewer than 3 poses.");
+      "is in axis_A/axis_B, for planar the plane normal. Fewer than 3 poses: the paper's estimate\n"
+      "alone, exit 1 when they do not determine an axis.");
   parser.positional("POSES_FILE", "one pose per line (B_from_A: p_B = R p_A + t)", &path);
   parser.option("--format", "F",
                 "auto (default), xyzq (x y z qx qy qz qw, extra columns ignored), tum (timestamp "

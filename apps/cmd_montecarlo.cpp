@@ -1,4 +1,4 @@
-// jointscan montecarlo: the paper's simulation study (section 4.2, SPEC.md).
+// jointscan montecarlo: the paper's simulation study (section 4.2; docs/cli.md#montecarlo).
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -198,7 +198,7 @@ int run_montecarlo(int argc, char** argv) {
   if (names.empty()) throw UsageError("--methods: empty list");
   for (const auto& name : names) {
     if (name == "crlb" && !gaussian) {
-      paper_crlb = true;  // the rotation-only bound of method.md, closed form
+      paper_crlb = true;  // the rotation-only bound of docs/method.md#error-bound, closed form
       continue;
     }
     bool found = false;

@@ -1,4 +1,4 @@
-// jointscan process SCAN_DIR -o OUT_DIR: the scan-to-joint pipeline (SPEC.md).
+// jointscan process SCAN_DIR -o OUT_DIR: the scan-to-joint pipeline (docs/cli.md#process, docs/pipeline.md).
 #include <iostream>
 #include <thread>
 

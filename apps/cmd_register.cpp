@@ -1,4 +1,4 @@
-// jointscan register SOURCE.ply TARGET.ply: rigid alignment of two scans (SPEC.md).
+// jointscan register SOURCE.ply TARGET.ply: rigid alignment of two scans (docs/cli.md#register).
 #include <algorithm>
 #include <cmath>
 #include <fstream>

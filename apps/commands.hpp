@@ -1,6 +1,6 @@
 #pragma once
 // The subcommands of the one `jointscan` executable. Each takes the whole argv (argv[1] is
-// the command name) and returns the exit code of SPEC.md; errors are thrown as the types of
+// the command name) and returns the exit code of docs/cli.md; errors are thrown as the types of
 // jointscan/errors.hpp and turned into messages and exit codes by main().
 
 namespace jointscan::apps {

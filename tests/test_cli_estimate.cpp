@@ -1,4 +1,4 @@
-// `jointscan estimate` and `jointscan montecarlo` as SPEC.md defines them (run as a process).
+// `jointscan estimate` and `jointscan montecarlo` as docs/cli.md defines them (run as a process).
 #include <gtest/gtest.h>
 
 #include <cstdio>

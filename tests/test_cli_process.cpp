@@ -1,4 +1,4 @@
-// `jointscan process` end to end: every SPEC output file, accuracy against the simulator's
+// `jointscan process` end to end: every output file (docs/file-formats.md), accuracy against the simulator's
 // ground truth, and bad input (exit codes, messages, nothing half-written).
 #include <gtest/gtest.h>
 
@@ -50,7 +50,7 @@ TempDir* ProcessPliers::dir_ = nullptr;
 std::string ProcessPliers::scans_, ProcessPliers::out_;
 jointscan::test::CommandResult* ProcessPliers::result_ = nullptr;
 
-TEST_F(ProcessPliers, WritesEverySpecOutput) {
+TEST_F(ProcessPliers, WritesEveryOutputFile) {
   ASSERT_EQ(result_->exit_code, 0) << result_->err;
   EXPECT_NE(result_->err.find("align: scan 2 of 8"), std::string::npos) << result_->err;
   const fs::path out(out_);
@@ -94,18 +94,19 @@ TEST_F(ProcessPliers, AxisWithinThePaperHardCaseTolerance) {
   const json truth = read_json(fs::path(scans_) / "ground_truth.json");
   const json report = read_json(fs::path(out_) / "report.json");
   const Eigen::Vector3d axis = vec(report["joint"]["axis"]);
-  // Pliers at about 30 degrees of range: axis direction within 1.5 degrees (issue 6).
+  // Pliers at about 30 degrees of range: axis direction within 1.5 degrees (the paper's hard case).
   EXPECT_LE(jointscan::line_angle_deg(axis, vec(truth["axis_dir"])), 1.5);
   EXPECT_NEAR(report["joint"]["angle_range_deg"].get<double>(),
               truth["scans"].back()["joint_angle_deg"].get<double>(), 1.5);
 }
 
-// Issue 6 acceptance against the simulator's ground truth (process_score.hpp): axis direction
+// The acceptance figures against the simulator's ground truth (process_score.hpp,
+// docs/testing.md#acceptance-figures): axis direction
 // within 0.5 deg, axis position within 0.5% of the object's bounding-box diagonal, every scan's
 // joint angle within 0.5 deg, and 97% of the points with a true part label labelled as that part.
 void expect_ground_truth(const std::string& scans, const std::string& out) {
   const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(scans, out);
-  // Issue 6's figure (pliers 97.7%: what is left is mostly the rivet, which turns about its own
+  // The labels' figure (pliers 97.7%: what is left is mostly the rivet, which turns about its own
   // axis and touches only the moving half's boss, so no motion or geometry assigns it; cabinet
   // 98.1%).
   EXPECT_GE(score.label_accuracy, 0.97) << scans;
@@ -188,7 +189,7 @@ TEST(ProcessCabinet, ScansOffTheJointArePlacedUnderIt) {
   expect_ground_truth(dir.file("scans"), dir.file("out"));
 }
 
-// Issue 6's dishwasher set: the CAD dishwasher of ../shared/data, 8 scans with the door from 0
+// The dishwasher set: the CAD dishwasher of the shared data (JOINTSCAN_SHARED_DATA_DIR), 8 scans with the door from 0
 // to 80 deg, the object moved by up to 20 deg and 5 cm between scans. The door is seen from
 // outside in the first two scans and from inside in the last four. Registered one part at a
 // time, the closed door's outer face lies on the frame behind it (the base slid by the door's

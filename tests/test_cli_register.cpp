@@ -1,4 +1,4 @@
-// `jointscan register` end to end (SPEC.md): JSON output on a known motion, --init, --coarse,
+// `jointscan register` end to end (docs/cli.md#register): JSON output on a known motion, --init, --coarse,
 // and every kind of bad input -> exit 2 with a message naming the file and the problem.
 #include <gtest/gtest.h>
 

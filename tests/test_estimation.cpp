@@ -174,8 +174,8 @@ TEST(PaperEstimator, NoisyResultIsInvariantExceptForCentersWhenAsOriginMoves) {
 }
 
 TEST(PaperEstimator, RotationNoiseReachesTheCentersThroughTheLeverArm) {
-  // method.md: far part frames leak rotation noise into the centers. Same trials, A's origin
-  // moved 500 mm away: the center error grows, the axis error does not change.
+  // Far part frames leak rotation noise into the centers (docs/method.md#the-monte-carlo-study).
+  // Same trials, A's origin moved 500 mm away: the center error grows, the axis error does not change.
   MonteCarloProtocol protocol;
   FrameChange far;
   far.g_A = Eigen::Vector3d(300, -400, 0);

@@ -1,4 +1,4 @@
-// Real tracked kitchen doors and drawers (../shared/data/articulation-logs/kitchen), checked
+// Real tracked kitchen doors and drawers (JOINTSCAN_SHARED_DATA_DIR/articulation-logs/kitchen), checked
 // against what the poses themselves show, never against the file names:
 // - door or drawer: a door's handle turns with the door, a drawer's keeps its orientation while
 //   it travels. The turn is the 99th percentile of the angle between each orientation and the
@@ -25,7 +25,7 @@ using namespace jointscan;
 namespace {
 
 constexpr double kDoorTurnDeg = 10.0, kDrawerTurnDeg = 5.0;
-// Issue 3's figure. The marker's orientations carry a systematic error fixed to the marker
+// The kitchen logs' figure. The marker's orientations carry a systematic error fixed to the marker
 // (M2U00389's turn about an axis 2.95 degrees from the plane of its positions): the fit weights
 // them by the direction-dependent rotation noise it estimates (se3_residual.hpp).
 constexpr double kAxisToleranceDeg = 2.0;

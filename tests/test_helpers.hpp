@@ -12,7 +12,7 @@
 
 namespace jointscan::test {
 
-// ../shared/data/<relative>, or "" when the shared data is absent (call GTEST_SKIP then).
+// JOINTSCAN_SHARED_DATA_DIR/<relative>, or "" when the shared data is absent (call GTEST_SKIP then).
 inline std::string shared_data(const std::string& relative) {
   const std::filesystem::path p = std::filesystem::path(JOINTSCAN_SHARED_DATA_DIR) / relative;
   return std::filesystem::exists(p) ? p.string() : std::string();

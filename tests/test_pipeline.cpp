@@ -46,8 +46,8 @@ TEST(OrganizedMesh, TwoTrianglesPerFullQuadOneWithACornerMissing) {
   EXPECT_EQ(organized_mesh(c, keep, 0.9).faces.size(), 0u);  // every edge too long
 }
 
-// Grid columns along x (right), rows along y (down) and a sensor looking along +z (SPEC's
-// sensor frame): every face must face the sensor, normal towards -z.
+// Grid columns along x (right), rows along y (down) and a sensor looking along +z (a
+// scan's sensor frame): every face must face the sensor, normal towards -z.
 TEST(OrganizedMesh, EveryFaceFacesTheSensor) {
   const PointCloud c = grid_cloud(4, 5);
   const PointCloud m = organized_mesh(c, std::vector<std::uint8_t>(20, 1), 2.0);

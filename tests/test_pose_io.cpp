@@ -1,4 +1,4 @@
-// Pose files (pose_io.hpp): every format of SPEC.md and every class of malformed input.
+// Pose files (pose_io.hpp): every format of docs/file-formats.md#pose-files and every class of malformed input.
 #include <gtest/gtest.h>
 
 #include <fstream>

@@ -342,7 +342,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   for (int i = 0; i < n; ++i)
     if (i != r) order.push_back(i);
   // The reference scan's moving points under the current labels: their centroid (reference
-  // frame; the estimate's reference point, SPEC's axis point nearest it) and RMS radius about it.
+  // frame; the estimate's reference point, report.json's axis point nearest it) and RMS radius about it.
   auto moving_spread = [&] { return spread_of(part_points(scans[r].cloud, labels[r], kMoving).points); };
   Spread moving_part = moving_spread();
   JointEstimate& joint = a.joint;
@@ -454,7 +454,8 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
 // nearest the middle of the sequence first, at most kMaxOtherChainRoots. A chain rooted
 // mid-sequence has half the links to its ends, along which its slides add up, and does not
 // start from an end of the sweep, where a door closes flush with its frame and slides across
-// it at no cost (README: how often the pipeline meets issue 6's figures).
+// it at no cost (docs/testing.md#bench_process_accuracy: how often the pipeline meets the
+// acceptance figures).
 std::vector<int> other_chain_roots(int n, int reference) {
   std::vector<int> roots;
   for (int i = 0; i < n; ++i)

@@ -163,7 +163,7 @@ ScanSession simulate_session(const ArticulatedObject& object, const SensorSetup&
   }
 
   // The axis in the reference frame, its point nearest to the moving part's centroid there
-  // (SPEC: report.json's `point`), from the visible moving points or else the mesh.
+  // (as report.json's `point`), from the visible moving points or else the mesh.
   const SimulatedScan& ref = session.scans.front();
   session.axis_dir_ref = ref.pose_base.R * object.joint.axis;
   const Eigen::Vector3d on_axis = ref.pose_base.R * object.joint.point + ref.pose_base.t;

@@ -1,5 +1,5 @@
 #pragma once
-// The three ways a jointscan command can fail, mapped to the exit codes of SPEC.md by apps/.
+// The three ways a jointscan command can fail, mapped to the exit codes of docs/cli.md by apps/.
 // Every library throws these; only apps/ turns them into exit codes and messages.
 #include <stdexcept>
 #include <string>

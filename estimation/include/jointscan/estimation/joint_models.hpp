@@ -22,8 +22,8 @@
 //                                                          nb . t = h (in-plane part free)
 // where Q(la, lb) is a fixed smooth choice of rotation taking la onto lb.
 //
-// Output parameters use the keys of `jointscan estimate` (SPEC.md): axis_a / axis_b hold the
-// axis (revolute, helical, cylindrical), the translation direction (prismatic) or the plane
+// Output parameters use the keys of `jointscan estimate` (docs/file-formats.md#estimate-json):
+// axis_a / axis_b hold the axis (revolute, helical, cylindrical), the translation direction (prismatic) or the plane
 // normal (planar), and are zero for rigid and spherical. center_a / center_b hold a point of the
 // axis (revolute family: cb is the axis point nearest the mean observed origin of A, ca its
 // match, as paper_estimator.hpp), the ball center (spherical), and for rigid, prismatic and

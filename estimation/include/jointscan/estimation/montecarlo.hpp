@@ -1,7 +1,8 @@
 #pragma once
-// The simulation study of the paper's section 4.2 (method.md): random joints, noise-free pose
-// sequences, the paper's noise, estimation, comparison with the truth; `trials` times for each
-// condition (rotation range x sample count). Shared by `jointscan montecarlo` and the tests.
+// The simulation study of the paper's section 4.2 (docs/method.md#the-monte-carlo-study):
+// random joints, noise-free pose sequences, the paper's noise, estimation, comparison with the
+// truth; `trials` times for each condition (rotation range x sample count). Shared by
+// `jointscan montecarlo` and the tests.
 //
 // Protocol choices the paper leaves open (see kMonteCarloProtocolNotes for the user text):
 //   - joint angles: `samples` angles drawn independently and uniformly from [phi0, phi0 +
@@ -30,7 +31,7 @@
 
 namespace jointscan {
 
-// Beyond the paper (issue 3; the defaults keep the paper's study): Gaussian noise
+// Beyond the paper (the defaults keep the paper's study): Gaussian noise
 // (se3_residual.hpp) instead of the paper's, centers at a given distance from the part origins
 // (uniformly random directions) instead of the cube, a fraction of the poses replaced by random
 // poses (joint_simulation.hpp), and other joint types simulated by joint_simulation.hpp.
@@ -118,7 +119,7 @@ std::vector<MonteCarloRow> run_montecarlo(const MonteCarloProtocol& protocol,
                                           const std::vector<MonteCarloMethod>& methods,
                                           int threads = 0);
 
-// Method "crlb": the bound of method.md as an RMS axis error (deg), sd 0, for axis_A and
+// Method "crlb": the bound of docs/method.md#error-bound as an RMS axis error (deg), sd 0, for axis_A and
 // axis_B: sqrt(2 sigma^2 / (N (1 - Rbar^2))), sigma^2 = E[dtheta^2] / 3 = max_rotation^2 / 9
 // (per-axis variance of the paper's rotation noise), Rbar = sin(T/2) / (T/2).
 std::vector<MonteCarloRow> crlb_rows(const MonteCarloProtocol& protocol);

@@ -1,5 +1,6 @@
 #pragma once
-// Reading relative pose sequences (text files, one pose per line) in the formats of SPEC.md
+// Reading relative pose sequences (text files, one pose per line) in the formats of
+// docs/file-formats.md#pose-files
 // (`jointscan estimate`). Each pose is B_from_A, p_B = R p_A + t, the pose of A seen from B.
 //   xyzq: whitespace-separated `x y z qx qy qz qw`, extra columns ignored, `#` comments;
 //   tum:  `timestamp x y z qx qy qz qw` (TUM RGB-D trajectory format, `#` comments);

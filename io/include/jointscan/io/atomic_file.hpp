@@ -1,5 +1,5 @@
 #pragma once
-// Output files are written completely or not at all (SPEC.md): write a temporary sibling,
+// Output files are written completely or not at all (docs/file-formats.md): write a temporary sibling,
 // then rename it over the target, which is atomic on POSIX file systems.
 #include <functional>
 #include <ostream>

@@ -35,8 +35,8 @@ struct ProcessOutputs {
   std::vector<std::pair<std::string, PointCloud>> labelled_scans;  // file name, labels+colors
 };
 
-// Writes every file of SPEC.md into `folder`: report.json, part_base.ply, part_moving.ply,
-// axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv.
+// Writes every output file (docs/file-formats.md#the-output-folder) into `folder`: report.json,
+// part_base.ply, part_moving.ply, axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv.
 void write_process_outputs(const StagedFolder& folder, const ProcessOutputs& outputs);
 
 }  // namespace jointscan::pipeline

@@ -1,8 +1,9 @@
 #pragma once
 // `jointscan process`: a folder of range scans of a two-part articulated object -> the
-// joint, a mesh of each part, an axis overlay, per-scan labels and part poses (SPEC.md).
+// joint, a mesh of each part, an axis overlay, per-scan labels and part poses
+// (docs/file-formats.md#the-output-folder).
 //
-// Stages (method.md, real-object pipeline):
+// Stages (docs/pipeline.md, with every decision and its threshold):
 //   1. read     every *.ply of the folder; unreadable scans are skipped with a warning.
 //   2. geometry point spacing, normals and sensor noise of each scan: every length scale.
 //   3. align    the dominant part along a chain of neighbouring scans: each scan onto its

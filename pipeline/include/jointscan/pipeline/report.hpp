@@ -1,5 +1,5 @@
 #pragma once
-// The results of `jointscan process` and their files: report.json (schema of SPEC.md) and
+// The results of `jointscan process` and their files: report.json (docs/file-formats.md#report-json) and
 // poses.csv (the moving part seen from the base, readable by `jointscan estimate`).
 #include <Eigen/Geometry>
 #include <cstddef>

@@ -1,6 +1,6 @@
 #pragma once
-// Two-part segmentation of a set of range scans by differencing (method.md, step 3 of the
-// real-object pipeline), with evidence combined over every pair of scans.
+// Two-part segmentation of a set of range scans by differencing (docs/pipeline.md#stage-4-segment),
+// with evidence combined over every pair of scans.
 //
 // Evidence of point p of scan i against scan j under a hypothesis h (p moves with the base,
 // or with the moving part), with q = T_j_from_i^h p:

@@ -1,14 +1,15 @@
 #pragma once
 // A `jointscan process` output folder scored against the simulator's ground truth of the scan
-// folder it came from (ground_truth.json, the scans' `label` property): issue 6's figures.
+// folder it came from (ground_truth.json, the scans' `label` property): the acceptance figures of
+// docs/testing.md#acceptance-figures.
 //
 // Axis direction error: the angle between the true and the estimated axis line. Axis position
 // error: the distance from the true axis point (the one nearest the reference scan's moving
-// points, as SPEC's `point`) to the estimated axis line, as a fraction of the diagonal of the
+// points, as report.json's `point`) to the estimated axis line, as a fraction of the diagonal of the
 // bounding box of the reference scan's object points. Joint-angle error: per scan, the
 // estimated angle against the true one, both relative to the reference. Labels: the share of
 // the points with a true part label (0 base, 1 moving) that the output labels as that part.
-// The parts are matched by majority over all scans: SPEC's base is the part the scans agree on
+// The parts are matched by majority over all scans: the pipeline's base is the part the scans agree on
 // most, which need not be the simulator's base; swapping the parts or reversing the axis turns
 // every joint angle around.
 #include <string>
@@ -30,7 +31,7 @@ struct ProcessScore {
   bool parts_swapped = false;         // the output's base is the simulator's moving part
 };
 
-// Issue 6's tolerances (axis 0.5 deg, position 0.5% of the diagonal, every angle 0.5 deg,
+// The acceptance tolerances (axis 0.5 deg, position 0.5% of the diagonal, every angle 0.5 deg,
 // 97% of the labels).
 struct ProcessTolerances {
   double axis_deg = 0.5, position_fraction = 0.005, angle_deg = 0.5, label_accuracy = 0.97;
