@@ -5,7 +5,7 @@
 // Replacing a folder never deletes what jointscan did not write: OUT_DIR may not be the scan
 // folder or contain it, and an existing OUT_DIR is replaced only when it is empty or is a
 // previous output whose marker file (kOutputMarker, written with every output) lists every
-// file in it (docs/file-formats.md, "Output folder").
+// file in it (docs/file-formats.md#the-output-folder).
 #include <string>
 #include <utility>
 #include <vector>
@@ -52,9 +52,8 @@ struct ProcessOutputs {
   std::vector<std::pair<std::string, PointCloud>> labelled_scans;  // file name, labels+colors
 };
 
-// Writes every output file into `folder` (docs/file-formats.md, "Output folder"): report.json,
-// part_base.ply, part_moving.ply, axis.ply (only with an axis), overlay.ply,
-// labels/<scan>.ply, poses.csv.
+// Writes every output file (docs/file-formats.md#the-output-folder) into `folder`: report.json,
+// part_base.ply, part_moving.ply, axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv.
 void write_process_outputs(const StagedFolder& folder, const ProcessOutputs& outputs);
 
 }  // namespace jointscan::pipeline
