@@ -1,5 +1,5 @@
 #pragma once
-// Background planes in `jointscan process` (docs/pipeline.md, "Background"): a floor, the
+// Background planes in `jointscan process` (docs/pipeline.md#background): a floor, the
 // table the object stands on, a wall. They are found in each scan before the alignment
 // (segmentation/background_planes.hpp) and left out of every stage, so that neither the chain
 // nor the segmentation takes them for a part; at the end each scan's background is labelled

@@ -2,7 +2,7 @@
 // Background in a scan: large planes behind the object as the sensor sees it (a floor, the
 // table the object stands on, a wall). They are not parts of the articulated object; whether
 // one stays with the base or moves against it (the table an object was moved on) is decided
-// later, from the part poses (docs/pipeline.md, "Background").
+// later, from the part poses (docs/pipeline.md#background).
 //
 // A plane is background when, in the scan's own frame (the sensor at the origin):
 //   - it holds at least kMinBackgroundFraction of the scan's points (RANSAC, largest first);
