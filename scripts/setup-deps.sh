@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake g++ pkg-config git
   libeigen3-dev libceres-dev libflann-dev libpcl-dev libopenmesh-dev
-  nlohmann-json3-dev
+  nlohmann-json3-dev liburdfdom-dev
   libgtest-dev googletest libbenchmark-dev
 )
 missing=()

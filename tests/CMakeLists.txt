@@ -24,6 +24,7 @@ jointscan_test(test_cli_estimate SOURCES test_cli_estimate.cpp LIBS jointscan_es
 jointscan_test(test_ply SOURCES test_ply.cpp LIBS jointscan_io)
 jointscan_test(test_simulation SOURCES test_simulation.cpp LIBS jointscan_simulation)
 jointscan_test(test_simulation_objects SOURCES test_simulation_objects.cpp LIBS jointscan_simulation nlohmann_json::nlohmann_json)
+jointscan_test(test_simulation_sources SOURCES test_simulation_sources.cpp LIBS jointscan_simulation jointscan_io)
 jointscan_test(test_cli_simulate SOURCES test_cli_simulate.cpp LIBS jointscan_io nlohmann_json::nlohmann_json)
 jointscan_test(test_segmentation SOURCES test_segmentation.cpp LIBS jointscan_segmentation jointscan_simulation)
 jointscan_test(test_pipeline SOURCES test_pipeline.cpp LIBS jointscan_pipeline)

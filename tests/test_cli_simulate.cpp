@@ -25,7 +25,9 @@ TEST(CliSimulate, HelpExplainsEveryOption) {
   const auto r = test::run_jointscan("simulate --help");
   EXPECT_EQ(r.exit_code, 0);
   for (const char* option : {"--object", "--scans", "--angles", "--noise", "--seed", "-o", "--width", "--table",
-                             "--reposition", "--dropout", "--outliers", "--mixed-pixels", "--ascii", "--unorganized"})
+                             "--reposition", "--dropout", "--outliers", "--mixed-pixels", "--ascii", "--unorganized",
+                             "--sensor", "--floor", "--walls", "--handheld", "--joint", "--joint-values",
+                             "--from-scans", "--poses", "--cut", "--hinge", "--slide"})
     EXPECT_NE(r.out.find(option), std::string::npos) << option;
 }
 
@@ -80,6 +82,7 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
                                                        R"({"file": "no_such_mesh.stl"})"));
   write_text(dir.file("malformed.json"), R"({"name": "x", "base": {"meshes": [)");
   write_text(dir.file("zero_axis.json"), box_object(R"({"type": "revolute", "axis": [0,0,0], "range_deg": [0, 90]})"));
+  write_text(dir.file("furlongs.json"), R"({"name": "f", "units": "furlong", "base": {"meshes": [{"box": {"min": [0,0,0], "max": [1,1,0.2]}}]}, "moving": {"meshes": [{"box": {"min": [0,0,0.2], "max": [1,0.1,1]}}]}, "joint": {"type": "revolute", "axis": [1,0,0], "range_deg": [0, 90]}})");
   write_text(dir.file("good.json"), box_object(R"({"type": "revolute", "axis": [1,0,0], "point": [0,0,0.2], "range_deg": [0, 90]})"));
   const std::vector<BadInput> cases = {
       {"missing mesh", "--object " + dir.file("missing_mesh.json"), "no_such_mesh.stl: mesh file not found"},
@@ -90,6 +93,16 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
       {"angle outside range (file)", "--object " + dir.file("good.json") + " --angles -10,20", "outside the range [0, 90]"},
       {"missing description", "--object " + dir.file("nope.json"), "nope.json: cannot open"},
       {"bad number", "--object builtin:pliers --noise abc", "--noise"},
+      {"unknown sensor", "--sensor sonar", "unknown sensor 'sonar'"},
+      {"laser noise on another sensor", "--sensor tof --noise 0.1", "--noise and --noise-growth set the laser model"},
+      {"table and floor", "--table --floor", "choose one"},
+      {"units unknown to a metric sensor", "--object " + dir.file("furlongs.json") + " --sensor structured-light",
+       "units 'furlong'"},
+      {"joint without URDF", "--joint door", "FILE.urdf only"},
+      {"from-scans without poses", "--from-scans " + dir.path().string() + " --cut plane:0,0,0,1,0,0 --hinge 0,0,0,0,0,1",
+       "--poses"},
+      {"from-scans bad cut", "--from-scans " + dir.path().string() + " --poses x.conf --cut ball:1 --hinge 0,0,0,0,0,1",
+       "--cut must be"},
   };
   for (const auto& c : cases) {
     const std::string out = dir.file("out_" + std::to_string(&c - cases.data()));
@@ -104,6 +117,27 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
   // The good description works (so the failures above are the bad parts, not the format).
   EXPECT_EQ(test::run_jointscan("simulate --object " + dir.file("good.json") + " --scans 2 --width 40 --height 30 -o " +
                                 dir.file("good_out")).exit_code, 0);
+}
+
+// Each sensor on a hand-held scan of the pliers (mm) with floor and walls: the files, the
+// background label and the sensor's model in the ground truth.
+TEST(CliSimulate, SensorsAndScenes) {
+  test::TempDir dir("cli_sim_sensors");
+  for (const std::string sensor : {"structured-light", "tof"}) {
+    const std::string out = dir.file(sensor);
+    const auto r = test::run_jointscan("simulate --object builtin:pliers --sensor " + sensor +
+                                       " --floor --walls --handheld --scans 3 --width 160 --height 120 -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::ifstream in(out + "/ground_truth.json");
+    const nlohmann::json gt = nlohmann::json::parse(in);
+    EXPECT_EQ(gt["sensor"]["model"], sensor);
+    EXPECT_EQ(gt["background_motion"], "static with the base");
+    for (const auto& s : gt["scans"]) {
+      EXPECT_GT(s["points_table"].get<int>(), 1000) << sensor;  // floor and walls, label 3
+      EXPECT_GT(s["points_moving"].get<int>(), 100) << sensor;
+      EXPECT_TRUE(s.contains("pose_world_from_sensor"));
+    }
+  }
 }
 
 // testdata/README.md's commands reproduce the committed testdata (same seeds, same scans).

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "jointscan/simulation/range_sensor.hpp"
@@ -241,9 +242,15 @@ TEST(RangeSensor, GrazingSurfacesGiveNoReturn) {
   EXPECT_EQ(scan_scene(caster_of(plane), kAtOrigin, sensor, rng, false).size(), 0u);
 }
 
-TEST(RangeSensor, MixedPixelsLieBetweenTheSurfacesAtDepthEdges) {
+// A 0.6 m box whose front face is at z = 2, before a wall at z = 3.
+TriangleMesh box_before_wall() {
   TriangleMesh scene = make_box(Vector3d(-0.3, -0.3, 2.0), Vector3d(0.3, 0.3, 2.1));
   append(scene, square_at(3.0, 100.0));
+  return scene;
+}
+
+TEST(RangeSensor, MixedPixelsLieBetweenTheSurfacesAtDepthEdges) {
+  const TriangleMesh scene = box_before_wall();
   RangeSensor sensor = exact_sensor(100, 100, 40.0);
   sensor.errors.mixed_pixel_fraction = 1.0;
   std::mt19937_64 rng(5);
@@ -298,6 +305,201 @@ TEST(RayCaster, NearestHitMatchesBruteForce) {
     }
   }
   EXPECT_GT(hits, 250);
+}
+
+// ---- structured light and time of flight, against their analytic models ----
+
+// Kinect-v1-like triangulation figures in metres, shadows and scale error off unless set.
+RangeErrorModel structured_light(double step_px) {
+  RangeErrorModel e;
+  e.kind = SensorKind::structured_light;
+  e.triangulation.baseline = 0.075;
+  e.triangulation.focal_px = 580.0;
+  e.triangulation.disparity_sigma_px = 0.07;
+  e.triangulation.disparity_step_px = step_px;
+  return e;
+}
+
+TEST(StructuredLight, DepthNoiseGrowsAsTheSquareOfTheDepth) {
+  const RangeErrorModel e = structured_light(0.0);
+  // Depth residuals on fronto-parallel planes: sigma_z = z^2 sigma_d / (f b).
+  for (double depth : {0.8, 1.6, 3.2}) {
+    RangeSensor sensor = exact_sensor(200, 150, 50.0);
+    sensor.errors = e;
+    std::mt19937_64 rng(21);
+    const PointCloud cloud = scan_scene(caster_of(square_at(depth, 100.0)), kAtOrigin, sensor, rng, false);
+    ASSERT_EQ(cloud.size(), 200u * 150u);
+    std::vector<double> residuals;
+    for (const auto& p : cloud.points) residuals.push_back(p.z() - depth);
+    const double model = depth * depth * 0.07 / (580.0 * 0.075);
+    EXPECT_NEAR(stddev(residuals) / model, 1.0, 0.03) << "depth " << depth;
+    RecordProperty("sigma_ratio_at_" + std::to_string(depth), std::to_string(stddev(residuals) / model));
+  }
+}
+
+TEST(StructuredLight, DisparityIsQuantisedToItsSubpixelStep) {
+  // A plane tilted in depth from about 1.5 m to 2.5 m: every measured disparity f b / z lies
+  // on the 1/8 px lattice, and the levels fill the disparity range.
+  const RangeErrorModel e = structured_light(0.125);
+  TriangleMesh plane = transformed(square_at(0.0, 10.0), RigidPose{rotation_about(Vector3d::UnitY(), 60.0 * M_PI / 180.0),
+                                                                   Vector3d(0, 0, 2.0)});
+  RangeSensor sensor = exact_sensor(300, 100, 30.0);
+  sensor.errors = e;
+  std::mt19937_64 rng(4);
+  const PointCloud cloud = scan_scene(caster_of(plane), kAtOrigin, sensor, rng, false);
+  ASSERT_GT(cloud.size(), 20000u);
+  const double fb = 580.0 * 0.075;
+  std::set<long> levels;
+  double worst_off_lattice = 0.0, d_min = 1e9, d_max = 0.0;
+  for (const auto& p : cloud.points) {
+    const double steps = fb / p.z() / 0.125;
+    worst_off_lattice = std::max(worst_off_lattice, std::abs(steps - std::round(steps)));
+    levels.insert(std::lround(steps));
+    d_min = std::min(d_min, fb / p.z()), d_max = std::max(d_max, fb / p.z());
+  }
+  EXPECT_LT(worst_off_lattice, 1e-6);
+  EXPECT_GE(static_cast<double>(levels.size()), 0.9 * (d_max - d_min) / 0.125);
+  // The depth step there is z^2 step / (f b): ~3.6 mm at 1.5 m.
+  RecordProperty("levels", static_cast<int>(levels.size()));
+}
+
+TEST(StructuredLight, DepthScaleErrorIsOnePerScanWithTheRequestedDeviation) {
+  RangeErrorModel e = structured_light(0.0);
+  e.triangulation.disparity_sigma_px = 0.0;
+  e.depth_scale_sigma = 0.003;
+  RangeSensor sensor = exact_sensor(20, 15, 40.0);
+  sensor.errors = e;
+  std::mt19937_64 rng(9);
+  std::vector<double> scales;
+  for (int scan = 0; scan < 200; ++scan) {
+    const PointCloud cloud = scan_scene(caster_of(square_at(2.0, 100.0)), kAtOrigin, sensor, rng, false);
+    const double scale = cloud.points.front().z() / 2.0;
+    for (const auto& p : cloud.points) ASSERT_NEAR(p.z() / 2.0, scale, 1e-12);  // one scale per scan
+    scales.push_back(scale - 1.0);
+  }
+  EXPECT_NEAR(stddev(scales) / e.depth_scale_sigma, 1.0, 0.15);
+  RecordProperty("scale_sigma_ratio", std::to_string(stddev(scales) / e.depth_scale_sigma));
+}
+
+TEST(StructuredLight, ProjectorShadowsLeaveHolesBesideDepthEdges) {
+  // A box 1 m in front of a wall; the projector 0.3 m to the right (+x) of the camera casts
+  // the box's shadow onto the wall, which the camera sees as a hole left of the box.
+  RangeErrorModel e = structured_light(0.0);
+  e.triangulation.disparity_sigma_px = 0.0;
+  e.triangulation.baseline = 0.3;
+  const TriangleMesh scene = box_before_wall();
+  RangeSensor sensor = exact_sensor(120, 100, 40.0);
+  sensor.errors = e;
+  std::mt19937_64 rng(2);
+  const PointCloud cloud = scan_scene(caster_of(scene), kAtOrigin, sensor, rng, true);
+  // On the wall (z = 3) the shadow spans x in (b + (-0.3 - b) 3/2, b + (0.3 - b) 3 / 2);
+  // the camera sees the wall outside |x| < 0.45 (the box's silhouette).
+  const double b = 0.3, shadow_lo = b + (-0.3 - b) * 1.5, shadow_hi = b + (0.3 - b) * 1.5;
+  const double pixel_at_wall = 3.0 / sensor.camera.focal_px();
+  int holes = 0;
+  for (int row = 0; row < 100; ++row)
+    for (int col = 0; col < 120; ++col) {
+      const Vector3d ray = sensor.camera.ray(col, row);
+      const Vector3d at_wall = ray * 3.0 / ray.z();
+      if (std::abs(at_wall.y()) > 0.45 - pixel_at_wall) continue;  // rows beside the box only
+      const bool behind_box = std::abs(at_wall.x()) < 0.45;
+      const bool in_shadow = at_wall.x() > shadow_lo + pixel_at_wall && at_wall.x() < shadow_hi - pixel_at_wall;
+      const bool clear = at_wall.x() < shadow_lo - pixel_at_wall || at_wall.x() > shadow_hi + pixel_at_wall;
+      const bool has_return = cloud.grid[row * 120 + col] >= 0;
+      if (!behind_box && in_shadow) {
+        EXPECT_FALSE(has_return) << col << "," << row;
+        holes += !has_return;
+      }
+      if (!behind_box && clear) EXPECT_TRUE(has_return) << col << "," << row;
+    }
+  EXPECT_GT(holes, 100);
+}
+
+RangeErrorModel time_of_flight() {
+  RangeErrorModel e;
+  e.kind = SensorKind::tof;
+  e.tof.sigma_constant = 0.001;
+  e.tof.sigma_proportional = 0.001;
+  return e;
+}
+
+TEST(TimeOfFlight, RangeNoiseIsConstantPlusProportional) {
+  for (double depth : {0.5, 1.5, 4.0}) {
+    const NoiseRun run = run_plane(time_of_flight(), depth, 13);
+    std::vector<double> normalized;
+    for (std::size_t k = 0; k < run.range_errors.size(); ++k)
+      normalized.push_back(run.range_errors[k] / (0.001 + 0.001 * run.true_ranges[k]));
+    EXPECT_NEAR(stddev(normalized), 1.0, 0.02) << "depth " << depth;
+    RecordProperty("sigma_ratio_at_" + std::to_string(depth), std::to_string(stddev(normalized)));
+  }
+}
+
+TEST(TimeOfFlight, FlyingPixelsLieBetweenTheSurfacesOnlyAtDepthEdges) {
+  RangeErrorModel e = time_of_flight();
+  e.tof.sigma_constant = e.tof.sigma_proportional = 0.0;  // surface points exact
+  e.mixed_pixel_fraction = 1.0;
+  const TriangleMesh scene = box_before_wall();
+  RangeSensor sensor = exact_sensor(100, 100, 40.0);
+  sensor.errors = e;
+  std::mt19937_64 rng(5);
+  const PointCloud cloud = scan_scene(caster_of(scene), kAtOrigin, sensor, rng, true);
+  const double pixel = 1.0 / sensor.camera.focal_px();
+  int near_side = 0, far_side = 0;
+  for (std::size_t k = 0; k < cloud.size(); ++k) {
+    const Vector3d& p = cloud.points[k];
+    const double silhouette = std::max(std::abs(p.x() / p.z()), std::abs(p.y() / p.z()));
+    if (cloud.labels[k] != kLabelOutlier) {
+      EXPECT_TRUE(std::abs(p.z() - 2.0) < 1e-9 || std::abs(p.z() - 3.0) < 1e-9) << p.transpose();
+      continue;
+    }
+    EXPECT_GT(p.z(), 2.0 - 1e-9);  // between the box's front face and the wall
+    EXPECT_LT(p.z(), 3.0 + 1e-9);
+    EXPECT_NEAR(silhouette, 0.15, 2.0 * pixel) << p.transpose();  // only at the box's outline
+    (silhouette < 0.15 ? near_side : far_side) += 1;
+  }
+  // The outline is about 4 x 40 pixels long, on both sides of it.
+  EXPECT_GT(near_side, 4 * 30);
+  EXPECT_GT(far_side, 4 * 30);
+  RecordProperty("flying_near_side", near_side);
+  RecordProperty("flying_far_side", far_side);
+}
+
+TEST(TimeOfFlight, MultipathLengthensRangesOnlyNearConcaveCorners) {
+  // A wall at z = 3 meeting a floor at y = 0.5 (y is down): the bias grows towards their
+  // corner and vanishes farther than the multipath radius from the other surface.
+  RangeErrorModel e = time_of_flight();
+  e.tof.sigma_constant = e.tof.sigma_proportional = 0.0;
+  e.tof.multipath_bias = 0.01;
+  e.tof.multipath_radius = 0.2;
+  TriangleMesh scene = square_at(3.0, 100.0);
+  TriangleMesh floor;
+  floor.vertices = {{-100, 0.5, 0}, {100, 0.5, 0}, {100, 0.5, 3}, {-100, 0.5, 3}};
+  floor.triangles = {{0, 1, 2}, {0, 2, 3}};
+  append(scene, floor);
+  RangeSensor sensor = exact_sensor(100, 100, 40.0);
+  sensor.errors = e;
+  std::mt19937_64 rng(6);
+  const PointCloud cloud = scan_scene(caster_of(scene), kAtOrigin, sensor, rng, false);
+  int near_corner = 0, open = 0;
+  double worst_open = 0.0;
+  for (const auto& p : cloud.points) {
+    const Vector3d d = p.normalized();
+    const double t_wall = 3.0 / d.z(), t_floor = d.y() > 0.0 ? 0.5 / d.y() : 1e300;
+    const double truth = std::min(t_wall, t_floor);
+    const Vector3d on_surface = truth * d;
+    const double to_other = t_wall < t_floor ? 0.5 - on_surface.y() : 3.0 - on_surface.z();
+    const double bias = p.norm() - truth;
+    EXPECT_GT(bias, -1e-9);
+    EXPECT_LT(bias, e.tof.multipath_bias);
+    if (to_other > e.tof.multipath_radius) worst_open = std::max(worst_open, std::abs(bias)), ++open;
+    if (to_other < 0.05) {
+      EXPECT_GT(bias, 0.2 * e.tof.multipath_bias) << p.transpose();
+      ++near_corner;
+    }
+  }
+  EXPECT_LT(worst_open, 1e-9);
+  EXPECT_GT(open, 1000);
+  EXPECT_GT(near_corner, 50);
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 // reference pose of the moving part's surface within the noise).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -255,6 +257,86 @@ TEST(ScanSession, GroundTruthMapsPrismaticScansOntoTheReference) {
   plan.reposition = true;
   plan.reposition_shift = 0.05;
   check_ground_truth(o, plan, 240);
+}
+
+TEST(ScanSession, GroundTruthMapsHandheldScansOntoTheReference) {
+  const ArticulatedObject o = builtin_object("cabinet");
+  ScanPlan plan;
+  plan.joint_values = {0.0, 40.0 * M_PI / 180.0, 80.0 * M_PI / 180.0};
+  plan.handheld = true;
+  plan.floor = true;
+  plan.walls = true;
+  check_ground_truth(o, plan, 320);
+}
+
+// Floor and walls: seen in every scan, labelled 3, on their planes in the room, and static
+// with the base while a hand-held sensor moves.
+TEST(ScanSession, FloorAndWallsAreSeenAndLabelledAsBackground) {
+  const ArticulatedObject o = builtin_object("cabinet");
+  ScanPlan plan;
+  plan.joint_values = {0.0, 30.0 * M_PI / 180.0, 60.0 * M_PI / 180.0, 90.0 * M_PI / 180.0};
+  plan.handheld = true;
+  plan.floor = true;
+  plan.walls = true;
+  PinholeCamera cam;
+  cam.width = 160;
+  cam.height = 120;
+  SensorSetup setup = default_sensor_setup(o, plan, cam);
+  setup.sensor.errors.outlier_fraction = 0.0;
+  const double sigma = setup.sensor.errors.sigma;
+  const ScanSession session = simulate_session(o, setup, plan, true, false);
+  const ObjectExtent extent = swept_extent(o, plan.joint_values);
+  // The room as built: floor at the cabinet's lowest point (z = 0), walls 1.5 radii from the
+  // centre, behind it (across the horizontal view direction) and on the sensor's left.
+  Vector3d towards_sensor = o.view_direction;
+  towards_sensor.z() = 0.0;
+  towards_sensor.normalize();
+  const Vector3d left = Vector3d::UnitZ().cross(towards_sensor);
+  const double back_offset = towards_sensor.dot(extent.center) - 1.5 * extent.radius;
+  const double left_offset = left.dot(extent.center) + 1.5 * extent.radius;
+  for (std::size_t i = 0; i < session.scans.size(); ++i) {
+    const SimulatedScan& scan = session.scans[i];
+    std::size_t floor_points = 0, wall_points = 0, object_points = 0;
+    for (std::size_t k = 0; k < scan.cloud.size(); ++k) {
+      const Vector3d world = scan.T_world_from_sensor.R * scan.cloud.points[k] + scan.T_world_from_sensor.t;
+      if (scan.cloud.labels[k] != kLabelTable) {
+        ++object_points;
+        continue;
+      }
+      const double to_floor = std::abs(world.z()), to_back = std::abs(towards_sensor.dot(world) - back_offset),
+                   to_left = std::abs(left.dot(world) - left_offset);
+      const double nearest = std::min({to_floor, to_back, to_left});
+      ASSERT_LT(nearest, 6.0 * sigma) << "scan " << i << ": a background point on no floor or wall";
+      (nearest == to_floor ? floor_points : wall_points) += 1;
+    }
+    EXPECT_GT(floor_points, 1000u) << "scan " << i;
+    EXPECT_GT(wall_points, 1000u) << "scan " << i;
+    EXPECT_GT(object_points, 1000u) << "scan " << i;
+    if (i > 0) {  // the sensor moved, the base did not
+      EXPECT_GT(Eigen::AngleAxisd(scan.T_world_from_sensor.R.transpose() * session.T_world_from_sensor.R).angle(),
+                1.0 * M_PI / 180.0);
+      EXPECT_NEAR((scan.T_world_from_sensor.R * scan.pose_base.R - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+    }
+  }
+}
+
+TEST(ScanSession, SensorFiguresFollowTheObjectsUnits) {
+  ScanPlan plan;
+  plan.joint_values = {0.0};
+  const ArticulatedObject pliers = builtin_object("pliers"), cabinet = builtin_object("cabinet");
+  const SensorSetup sl_mm = default_sensor_setup(pliers, plan, PinholeCamera(), 0.0, SensorKind::structured_light);
+  const SensorSetup sl_m = default_sensor_setup(cabinet, plan, PinholeCamera(), 0.0, SensorKind::structured_light);
+  EXPECT_DOUBLE_EQ(sl_mm.sensor.errors.triangulation.baseline, 75.0);   // Kinect v1: 75 mm
+  EXPECT_DOUBLE_EQ(sl_m.sensor.errors.triangulation.baseline, 0.075);
+  const SensorSetup tof_mm = default_sensor_setup(pliers, plan, PinholeCamera(), 0.0, SensorKind::tof);
+  const SensorSetup tof_m = default_sensor_setup(cabinet, plan, PinholeCamera(), 0.0, SensorKind::tof);
+  EXPECT_DOUBLE_EQ(tof_mm.sensor.errors.tof.sigma_constant, 1.0);      // 1 mm
+  EXPECT_DOUBLE_EQ(tof_m.sensor.errors.tof.sigma_constant, 0.001);
+  EXPECT_DOUBLE_EQ(tof_mm.sensor.errors.tof.multipath_radius, 200.0);
+  ArticulatedObject unknown = cabinet;
+  unknown.units = "furlong";
+  EXPECT_THROW(default_sensor_setup(unknown, plan, PinholeCamera(), 0.0, SensorKind::tof), UsageError);
+  EXPECT_NO_THROW(default_sensor_setup(unknown, plan, PinholeCamera(), 0.0, SensorKind::laser));
 }
 
 }  // namespace

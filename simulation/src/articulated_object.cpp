@@ -128,6 +128,15 @@ RigidPose moving_in_base(const Joint& joint, double value) {
   return pose;
 }
 
+double metres_per_unit(const std::string& units) {
+  for (const auto& [names, scale] : {std::pair<std::vector<std::string>, double>{{"m", "metre", "metres", "meter", "meters"}, 1.0},
+                                     {{"cm", "centimetre", "centimetres", "centimeter", "centimeters"}, 0.01},
+                                     {{"mm", "millimetre", "millimetres", "millimeter", "millimeters"}, 0.001}})
+    for (const auto& name : names)
+      if (units == name) return scale;
+  return 0.0;
+}
+
 void validate_object(ArticulatedObject& object, const std::string& source) {
   if (object.base.empty()) throw InputError(located(source, 0, "the base part has no triangles"));
   if (object.moving.empty()) throw InputError(located(source, 0, "the moving part has no triangles"));

@@ -27,7 +27,7 @@ RigidPose moving_in_base(const Joint& joint, double value);
 
 struct ArticulatedObject {
   std::string name;
-  std::string units;                 // free text ("mm", "m"): lengths are never converted
+  std::string units;                 // "mm", "cm", "m" or free text: lengths are never converted
   TriangleMesh base, moving;         // base frame; moving part at joint value 0
   Joint joint;
   // Default scan set-up, base frame: direction from the object towards the sensor, and the
@@ -36,6 +36,10 @@ struct ArticulatedObject {
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   double scan_min = 0.0, scan_max = 0.0;  // joint values a default scan plan spreads over
 };
+
+// Metres per object unit for "m", "cm", "mm" (also "metre(s)", "meter(s)", ...); 0 for any
+// other text. Sensor models with metric device figures need it.
+double metres_per_unit(const std::string& units);
 
 // "builtin:NAME" (see builtin_object_names()) or the path of a JSON description (see
 // load_object_description). Throws InputError for an unknown builtin or a bad description.

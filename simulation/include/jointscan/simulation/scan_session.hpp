@@ -1,8 +1,9 @@
 #pragma once
-// A scan session: an articulated object scanned N times by one fixed range sensor at a list
-// of joint values, optionally put back on the table in a slightly different place between
-// scans, with the exact ground truth (joint axis in the reference scan's frame, part poses,
-// per-point labels). Deterministic given the plan's seed.
+// A scan session: an articulated object scanned N times at a list of joint values by a range
+// sensor that stays put or is carried around the scene (hand-held), the object optionally put
+// back on its support in a slightly different place between scans, in a room with an
+// optional floor and walls, with the exact ground truth (joint axis in the reference scan's
+// frame, part poses, per-point labels). Deterministic given the plan's seed.
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
@@ -16,7 +17,18 @@ namespace jointscan::sim {
 
 struct ScanPlan {
   std::vector<double> joint_values;  // native units (rad / length); scan 0 is the reference
-  bool table = false;                // a support plane under the object (label 3)
+  bool table = false;                // a support plate under the object (label 3)
+  // The room (label 3, static in the world: with the base unless the object is repositioned):
+  // a floor under the object reaching past the sensor, and two walls meeting in a corner
+  // behind it (one across the view, one on its left), 1.5 bounding radii from its centre.
+  bool floor = false;
+  bool walls = false;
+  // Hand-held sensor (scans after the first): the sensor is carried around the static scene,
+  // its view direction turned about the up direction uniform in +-handheld_deg and in
+  // elevation +-handheld_deg / 3, its distance varied by +-10%, its aim by up to 5% of the
+  // bounding radius and its roll by +-5 deg.
+  bool handheld = false;
+  double handheld_deg = 30.0;
   // Repositioning (scans after the first): yaw about the up direction uniform in +-yaw,
   // tilt about a random horizontal axis uniform in +-tilt, horizontal shift of length
   // uniform in [0, shift] (object units); the object is then set back down on its support.
@@ -39,25 +51,34 @@ std::vector<double> default_joint_values(const ArticulatedObject& object, int sc
 
 // A sensor set-up that frames the swept object from `distance` (<= 0: derived so that the
 // bounding sphere fills the smaller field of view), with defaults derived from the object's
-// size: noise 1e-3 of the diameter, range limits [0.25, 4] x distance, outliers within 5% of
-// the diameter, 1% dropout, 0.2% outliers, no returns beyond 80 deg incidence.
+// size: range limits [0.25, 4] x distance, outliers within 5% of the diameter, 1% dropout,
+// 0.2% outliers, no returns beyond 80 deg incidence; then per kind of sensor:
+// - laser: noise 1e-3 of the diameter along the ray, constant;
+// - structured light: Kinect v1 figures (75 mm baseline, 580 px focal length, disparity noise
+//   0.07 px, step 1/8 px), depth-scale error 0.2% per scan, no returns beyond 70 deg;
+// - tof: Kinect v2 / Azure Kinect figures (noise 1 mm + 0.1% of the range, flying pixels at
+//   half of the edge pixels, multipath bias up to 10 mm within 0.2 m, scale error 0.1%).
+// The metric figures are converted with the object's units (metres_per_unit); an object in
+// other units throws UsageError for structured light and tof.
 struct SensorSetup {
   RangeSensor sensor;
   double distance = 0.0;  // sensor to the centre of the swept bounding sphere
 };
 SensorSetup default_sensor_setup(const ArticulatedObject& object, const ScanPlan& plan,
-                                 const PinholeCamera& camera, double distance = 0.0);
+                                 const PinholeCamera& camera, double distance = 0.0,
+                                 SensorKind kind = SensorKind::laser);
 
 struct SimulatedScan {
   double joint_value = 0.0;
   RigidPose pose_base, pose_moving;  // part model frame -> this scan's (sensor) frame
+  RigidPose T_world_from_sensor;     // where the sensor was (moves only when hand-held)
   PointCloud cloud;                  // sensor frame, with labels; empty when not scanned
 };
 
 struct ScanSession {
   std::vector<SimulatedScan> scans;
   bool scanned = false;           // false: poses and ground truth only
-  RigidPose T_world_from_sensor;  // world = base frame at the nominal placement
+  RigidPose T_world_from_sensor;  // the reference scan's; world = base frame at the nominal placement
   Eigen::Vector3d axis_dir_ref, axis_point_ref;  // the joint in the reference scan's frame
 };
 

@@ -1,0 +1,239 @@
+#include "jointscan/simulation/urdf_object.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <urdf_parser/urdf_parser.h>
+
+#include "jointscan/errors.hpp"
+
+namespace jointscan::sim {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Thrown while reading; turned into an InputError naming the URDF.
+struct UrdfError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+RigidPose pose_of(const urdf::Pose& p) {
+  double x, y, z, w;
+  p.rotation.getQuaternion(x, y, z, w);
+  RigidPose pose;
+  pose.R = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
+  pose.t = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return pose;
+}
+
+RigidPose compose(const RigidPose& a, const RigidPose& b) { return {a.R * b.R, a.R * b.t + a.t}; }
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// The <name> of a package.xml (comments removed first), or "" if it has none.
+std::string package_name(const fs::path& package_xml) {
+  const std::string text = std::regex_replace(read_text(package_xml), std::regex("<!--[\\s\\S]*?-->"), "");
+  std::smatch m;
+  return std::regex_search(text, m, std::regex("<name>\\s*([^<\\s]+)\\s*</name>")) ? m[1].str() : "";
+}
+
+// The folder of package NAME: one holding a package.xml with that <name>, among the URDF's
+// folder, its ancestors, and their immediate sub-folders.
+fs::path find_package(const std::string& name, const fs::path& urdf_dir) {
+  for (fs::path dir = fs::absolute(urdf_dir);; dir = dir.parent_path()) {
+    std::vector<fs::path> candidates = {dir};
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(dir, ec))
+      if (entry.is_directory(ec)) candidates.push_back(entry.path());
+    for (const auto& c : candidates)
+      if (fs::is_regular_file(c / "package.xml") && package_name(c / "package.xml") == name) return c;
+    if (dir == dir.root_path() || dir.parent_path() == dir) break;
+  }
+  throw UrdfError("package://" + name + "/ not found: no package.xml with <name>" + name +
+                  "</name> in the URDF's folder, its ancestors or their sub-folders");
+}
+
+fs::path resolve_mesh(const std::string& uri, const fs::path& urdf_dir, std::map<std::string, fs::path>& packages) {
+  const std::string package = "package://", file = "file://";
+  if (uri.rfind(package, 0) == 0) {
+    const std::string rest = uri.substr(package.size());
+    const std::string name = rest.substr(0, rest.find('/'));
+    if (!packages.count(name)) packages[name] = find_package(name, urdf_dir);
+    return packages[name] / (rest.size() > name.size() ? rest.substr(name.size() + 1) : "");
+  }
+  if (uri.rfind(file, 0) == 0) return uri.substr(file.size());
+  const fs::path p = uri;
+  return p.is_relative() ? urdf_dir / p : p;
+}
+
+struct GeometryReader {
+  fs::path urdf_dir;
+  std::map<std::string, fs::path> packages;
+  std::map<fs::path, TriangleMesh> meshes;  // each file read once
+
+  TriangleMesh read(const urdf::Geometry& g) {
+    switch (g.type) {
+      case urdf::Geometry::MESH: {
+        const auto& m = static_cast<const urdf::Mesh&>(g);
+        const fs::path file = resolve_mesh(m.filename, urdf_dir, packages);
+        if (!meshes.count(file)) meshes[file] = load_mesh(file.string());
+        TriangleMesh mesh = meshes[file];
+        const Eigen::Vector3d scale(m.scale.x, m.scale.y, m.scale.z);
+        for (auto& v : mesh.vertices) v = v.cwiseProduct(scale);
+        return mesh;
+      }
+      case urdf::Geometry::BOX: {
+        const auto& b = static_cast<const urdf::Box&>(g);
+        const Eigen::Vector3d half = 0.5 * Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+        return make_box(-half, half);
+      }
+      case urdf::Geometry::CYLINDER: {
+        const auto& c = static_cast<const urdf::Cylinder&>(g);
+        return make_cylinder(Eigen::Vector3d::Zero(), c.radius, -0.5 * c.length, 0.5 * c.length, 32);
+      }
+      case urdf::Geometry::SPHERE:
+        return make_sphere(Eigen::Vector3d::Zero(), static_cast<const urdf::Sphere&>(g).radius, 16, 32);
+    }
+    return {};
+  }
+
+  // The link's visuals, or its collisions when it has no visual, in the link's frame.
+  TriangleMesh link_mesh(const urdf::Link& link) {
+    TriangleMesh out;
+    auto add = [&](const auto& elements) {
+      for (const auto& e : elements)
+        if (e && e->geometry) append(out, transformed(read(*e->geometry), pose_of(e->origin)));
+    };
+    if (!link.visual_array.empty()) add(link.visual_array);
+    else add(link.collision_array);
+    return out;
+  }
+};
+
+bool movable(const urdf::Joint& j) {
+  return j.type == urdf::Joint::REVOLUTE || j.type == urdf::Joint::CONTINUOUS || j.type == urdf::Joint::PRISMATIC;
+}
+bool angular(const urdf::Joint& j) { return j.type == urdf::Joint::REVOLUTE || j.type == urdf::Joint::CONTINUOUS; }
+
+// The motion of a joint at value q in its own frame.
+RigidPose joint_motion(const urdf::Joint& j, double q) {
+  const Eigen::Vector3d axis = Eigen::Vector3d(j.axis.x, j.axis.y, j.axis.z).normalized();
+  RigidPose m;
+  if (angular(j)) m.R = rotation_about(axis, q);
+  else if (j.type == urdf::Joint::PRISMATIC) m.t = q * axis;
+  return m;
+}
+
+}  // namespace
+
+ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection) {
+  if (!fs::is_regular_file(path)) throw InputError(located(path, 0, "cannot open URDF file"));
+  ArticulatedObject object;
+  try {
+    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(read_text(path));
+    if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
+
+    // The moving joint.
+    std::vector<std::string> candidates;
+    for (const auto& [name, j] : model->joints_)
+      if (movable(*j) && !j->mimic) candidates.push_back(name);
+    std::string moving_name = selection.moving_joint;
+    if (moving_name.empty()) {
+      if (candidates.size() != 1) {
+        std::string list;
+        for (const auto& c : candidates) list += (list.empty() ? "" : ", ") + c;
+        throw UrdfError("choose the moving joint with --joint (movable joints: " + list + ")");
+      }
+      moving_name = candidates.front();
+    }
+    const auto found = model->joints_.find(moving_name);
+    if (found == model->joints_.end()) throw UrdfError("no joint named '" + moving_name + "'");
+    const urdf::Joint& moving = *found->second;
+    if (!movable(moving)) throw UrdfError("joint '" + moving_name + "' is not revolute, continuous or prismatic");
+
+    // Joint values (native units): the chosen one at 0, the given ones, mimics following.
+    std::map<std::string, double> q;
+    for (const auto& [name, value] : selection.joint_values) {
+      const auto it = model->joints_.find(name);
+      if (it == model->joints_.end()) throw UrdfError("--joint-values names no joint '" + name + "'");
+      if (name == moving_name) throw UrdfError("--joint-values sets the moving joint '" + name + "' (use --angles)");
+      const urdf::Joint& j = *it->second;
+      q[name] = angular(j) ? value * M_PI / 180.0 : value;
+      if (j.type != urdf::Joint::CONTINUOUS && j.limits &&
+          (q[name] < j.limits->lower - 1e-9 || q[name] > j.limits->upper + 1e-9))
+        throw UrdfError("--joint-values: " + name + " is outside its limits");
+    }
+    for (const auto& [name, j] : model->joints_)
+      if (j->mimic)
+        q[name] = j->mimic->offset +
+                  (j->mimic->joint_name == moving_name ? 0.0 : j->mimic->multiplier * q[j->mimic->joint_name]);
+
+    // Link poses in the root frame, walking down from the root; the moving subtree apart.
+    GeometryReader reader{fs::path(path).parent_path(), {}, {}};
+    std::vector<std::pair<urdf::LinkConstSharedPtr, std::pair<RigidPose, bool>>> stack = {
+        {model->getRoot(), {RigidPose(), false}}};
+    while (!stack.empty()) {
+      const auto [link, state] = stack.back();
+      stack.pop_back();
+      const auto& [T_root_link, in_moving] = state;
+      append(in_moving ? object.moving : object.base, transformed(reader.link_mesh(*link), T_root_link));
+      for (const auto& j : link->child_joints) {
+        const RigidPose T_root_joint = compose(T_root_link, pose_of(j->parent_to_joint_origin_transform));
+        const bool is_moving = j->name == moving_name;
+        if (is_moving) {
+          object.joint.axis = T_root_joint.R * Eigen::Vector3d(j->axis.x, j->axis.y, j->axis.z);
+          object.joint.point = T_root_joint.t;
+        }
+        const double value = is_moving ? 0.0 : (q.count(j->name) ? q[j->name] : 0.0);
+        const urdf::LinkConstSharedPtr child = model->getLink(j->child_link_name);
+        if (child) stack.push_back({child, {compose(T_root_joint, joint_motion(*j, value)), in_moving || is_moving}});
+      }
+    }
+
+    object.name = model->getName() + ":" + moving_name;
+    object.units = "m";
+    object.joint.type = angular(moving) ? JointType::revolute : JointType::prismatic;
+    if (moving.type == urdf::Joint::CONTINUOUS || !moving.limits) {
+      object.joint.min_value = angular(moving) ? -M_PI : -1.0;
+      object.joint.max_value = -object.joint.min_value;
+    } else {
+      object.joint.min_value = moving.limits->lower;
+      object.joint.max_value = moving.limits->upper;
+    }
+    object.scan_min = std::max(object.joint.min_value, moving.type == urdf::Joint::CONTINUOUS ? 0.0 : -1e300);
+    object.scan_max = std::min(object.joint.max_value, moving.type == urdf::Joint::CONTINUOUS ? M_PI / 2 : 1e300);
+    // Default view: from the side the moving part is on (seen from the base's centre), turned
+    // a little sideways and looking down, so that the moving part faces the sensor.
+    if (!object.moving.empty() && !object.base.empty()) {
+      const auto [lo, hi] = bounding_box(object.base);
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      for (const auto& v : object.moving.vertices) centroid += v;
+      centroid /= static_cast<double>(object.moving.vertices.size());
+      Eigen::Vector3d out = centroid - 0.5 * (lo + hi);
+      out.z() = 0.0;
+      if (out.norm() > 1e-9) {
+        out.normalize();
+        object.view_direction = (out + 0.5 * Eigen::Vector3d::UnitZ().cross(out) + 0.7 * Eigen::Vector3d::UnitZ()).normalized();
+      }
+    }
+  } catch (const UrdfError& e) {
+    throw InputError(located(path, 0, e.what()));
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(located(path, 0, std::string("invalid URDF: ") + e.what()));
+  }
+  validate_object(object, path);
+  return object;
+}
+
+}  // namespace jointscan::sim
