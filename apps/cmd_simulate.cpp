@@ -135,7 +135,7 @@ int run_simulate(int argc, char** argv) {
               "laser (default: the model below), structured-light (Kinect v1 figures: depth from a "
               "disparity with 0.07 px noise quantised to 1/8 px over a 75 mm baseline at f = 580 px, so "
               "noise and step grow as z^2; 0.2% depth-scale error per scan; projector shadows; no "
-              "return beyond 70 deg) or tof (Kinect v2 / Azure Kinect figures: noise 1 mm + 0.1% of the "
+              "return beyond 75 deg) or tof (Kinect v2 / Azure Kinect figures: noise 1 mm + 0.1% of the "
               "range, flying pixels, multipath bias up to 10 mm in concave corners, 0.1% scale error "
               "per scan). The metric figures need the object's units (m, cm or mm)", &sensor_name);
   args.option("--noise", "SIGMA", "laser: standard deviation of the range noise along each ray at distance "
@@ -154,9 +154,10 @@ int run_simulate(int argc, char** argv) {
   args.option("--multipath-bias", "L", "tof: largest multipath lengthening in a concave corner (default "
               "0.01 m; 0 = none)", &multipath_bias);
   args.option("--seed", "S", "random seed: same seed, same scans (default 1)", &seed);
-  args.option("--width", "PX", "image columns (default 640)", &width);
+  args.option("--width", "PX", "image columns (default 640, every sensor)", &width);
   args.option("--height", "PX", "image rows (default 480)", &height);
-  args.option("--fov-deg", "DEG", "horizontal field of view of the pinhole sensor (default 45)", &fov_deg);
+  args.option("--fov-deg", "DEG", "horizontal field of view of the pinhole sensor (default 45, every sensor; "
+              "a Kinect v1's is 57, a Kinect v2's 70 at 512 x 424)", &fov_deg);
   args.option("--distance", "L", "sensor distance from the object's centre (* default: the object "
               "fills the smaller field of view)", &distance);
   args.option("--min-range", "L", "no returns nearer than this (* default 0.25 x distance)", &min_range);

@@ -82,7 +82,9 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
                                                        R"({"file": "no_such_mesh.stl"})"));
   write_text(dir.file("malformed.json"), R"({"name": "x", "base": {"meshes": [)");
   write_text(dir.file("zero_axis.json"), box_object(R"({"type": "revolute", "axis": [0,0,0], "range_deg": [0, 90]})"));
-  write_text(dir.file("furlongs.json"), R"({"name": "f", "units": "furlong", "base": {"meshes": [{"box": {"min": [0,0,0], "max": [1,1,0.2]}}]}, "moving": {"meshes": [{"box": {"min": [0,0,0.2], "max": [1,0.1,1]}}]}, "joint": {"type": "revolute", "axis": [1,0,0], "range_deg": [0, 90]}})");
+  std::string furlongs = box_object(R"({"type": "revolute", "axis": [1,0,0], "range_deg": [0, 90]})");
+  furlongs.replace(furlongs.find(R"("m")"), 3, R"("furlong")");
+  write_text(dir.file("furlongs.json"), furlongs);
   write_text(dir.file("good.json"), box_object(R"({"type": "revolute", "axis": [1,0,0], "point": [0,0,0.2], "range_deg": [0, 90]})"));
   const std::vector<BadInput> cases = {
       {"missing mesh", "--object " + dir.file("missing_mesh.json"), "no_such_mesh.stl: mesh file not found"},
@@ -138,6 +140,49 @@ TEST(CliSimulate, SensorsAndScenes) {
       EXPECT_TRUE(s.contains("pose_world_from_sensor"));
     }
   }
+}
+
+// The Sektion cabinet's top drawer from its URDF, and the bunny's ears from its real scans.
+TEST(CliSimulate, UrdfObjectsAndSetsFromRealScans) {
+  const std::string sektion = test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
+  const std::string bunny = test::shared_data("stanford-bunny");
+  if (sektion.empty() || bunny.empty()) GTEST_SKIP() << "../shared/data/cad/sektion or stanford-bunny is absent";
+  test::TempDir dir("cli_sim_sources");
+  auto ground_truth = [&](const std::string& out) {
+    std::ifstream in(out + "/ground_truth.json");
+    return nlohmann::json::parse(in);
+  };
+  auto r = test::run_jointscan("simulate --object " + sektion + " --joint drawer_top_joint --joint-values "
+                               "door_right_joint=30 --angles 0.1,0.3 --width 160 --height 120 -o " + dir.file("drawer"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json gt = ground_truth(dir.file("drawer"));
+  EXPECT_EQ(gt["joint_type"], "prismatic");
+  EXPECT_EQ(gt["units"], "m");
+  EXPECT_NEAR(gt["scans"][1]["joint_offset"].get<double>(), 0.2, 1e-12);
+  for (const auto& s : gt["scans"]) EXPECT_GT(s["points_moving"].get<int>(), 100);
+  r = test::run_jointscan("simulate --object " + sektion + " -o " + dir.file("none"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("choose the moving joint with --joint"), std::string::npos) << r.err;
+
+  r = test::run_jointscan("simulate --from-scans " + bunny + " --poses " + bunny + "/bun.conf --scan-files "
+                          "bun000.ply,bun045.ply --cut plane:0,0.15,0,0,1,0 --hinge -0.045,0.15,-0.02,0,0,1 "
+                          "--angles 0,20 -o " + dir.file("ears"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  gt = ground_truth(dir.file("ears"));
+  ASSERT_EQ(gt["scans"].size(), 2u);
+  EXPECT_EQ(gt["scans"][0]["pose_base"], gt["scans"][0]["pose_moving"]);  // at angle 0
+  EXPECT_DOUBLE_EQ(gt["scans"][1]["joint_angle_deg"].get<double>(), 20.0);
+  // bun000's frame is the common frame (identity in bun.conf): the axis is as given.
+  EXPECT_NEAR(gt["axis_dir"][2].get<double>(), 1.0, 1e-12);
+  const PointCloud moved = read_ply(dir.file("ears/scan_01.ply")), original = read_ply(bunny + "/bun045.ply");
+  ASSERT_EQ(moved.size(), original.size());
+  const long moving = std::count(moved.labels.begin(), moved.labels.end(), 1);
+  EXPECT_EQ(moving, gt["scans"][1]["points_moving"].get<long>());
+  EXPECT_GT(moving, 1000);
+  r = test::run_jointscan("simulate --from-scans " + bunny + " --poses " + bunny + "/bun.conf --scan-files nope.ply "
+                          "--cut plane:0,0.15,0,0,1,0 --hinge 0,0,0,0,0,1 -o " + dir.file("bad"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("'nope.ply' is not listed"), std::string::npos) << r.err;
 }
 
 // testdata/README.md's commands reproduce the committed testdata (same seeds, same scans).

@@ -341,8 +341,8 @@ TEST(StructuredLight, DisparityIsQuantisedToItsSubpixelStep) {
   // A plane tilted in depth from about 1.5 m to 2.5 m: every measured disparity f b / z lies
   // on the 1/8 px lattice, and the levels fill the disparity range.
   const RangeErrorModel e = structured_light(0.125);
-  TriangleMesh plane = transformed(square_at(0.0, 10.0), RigidPose{rotation_about(Vector3d::UnitY(), 60.0 * M_PI / 180.0),
-                                                                   Vector3d(0, 0, 2.0)});
+  const RigidPose tilted{rotation_about(Vector3d::UnitY(), 60.0 * M_PI / 180.0), Vector3d(0, 0, 2.0)};
+  const TriangleMesh plane = transformed(square_at(0.0, 10.0), tilted);
   RangeSensor sensor = exact_sensor(300, 100, 30.0);
   sensor.errors = e;
   std::mt19937_64 rng(4);

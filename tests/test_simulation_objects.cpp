@@ -287,13 +287,13 @@ TEST(ScanSession, FloorAndWallsAreSeenAndLabelledAsBackground) {
   const ScanSession session = simulate_session(o, setup, plan, true, false);
   const ObjectExtent extent = swept_extent(o, plan.joint_values);
   // The room as built: floor at the cabinet's lowest point (z = 0), walls 1.5 radii from the
-  // centre, behind it (across the horizontal view direction) and on the sensor's left.
+  // centre, behind it (across the horizontal view direction) and on the sensor's right.
   Vector3d towards_sensor = o.view_direction;
   towards_sensor.z() = 0.0;
   towards_sensor.normalize();
-  const Vector3d left = Vector3d::UnitZ().cross(towards_sensor);
+  const Vector3d right = Vector3d::UnitZ().cross(towards_sensor);
   const double back_offset = towards_sensor.dot(extent.center) - 1.5 * extent.radius;
-  const double left_offset = left.dot(extent.center) + 1.5 * extent.radius;
+  const double right_offset = right.dot(extent.center) + 1.5 * extent.radius;
   for (std::size_t i = 0; i < session.scans.size(); ++i) {
     const SimulatedScan& scan = session.scans[i];
     std::size_t floor_points = 0, wall_points = 0, object_points = 0;
@@ -304,8 +304,8 @@ TEST(ScanSession, FloorAndWallsAreSeenAndLabelledAsBackground) {
         continue;
       }
       const double to_floor = std::abs(world.z()), to_back = std::abs(towards_sensor.dot(world) - back_offset),
-                   to_left = std::abs(left.dot(world) - left_offset);
-      const double nearest = std::min({to_floor, to_back, to_left});
+                   to_right = std::abs(right.dot(world) - right_offset);
+      const double nearest = std::min({to_floor, to_back, to_right});
       ASSERT_LT(nearest, 6.0 * sigma) << "scan " << i << ": a background point on no floor or wall";
       (nearest == to_floor ? floor_points : wall_points) += 1;
     }

@@ -30,7 +30,9 @@ void write_test_package(const test::TempDir& dir) {
 <robot name="box">
   <link name="body"><visual><geometry><box size="1 1 1"/></geometry></visual></link>
   <link name="lid"><visual><origin xyz="0.5 0 0"/><geometry><box size="1 1 0.05"/></geometry></visual></link>
-  <link name="drawer"><collision><geometry><mesh filename="package://testbox/meshes/drawer.obj" scale="2 1 1"/></geometry></collision></link>
+  <link name="drawer"><collision><geometry>
+    <mesh filename="package://testbox/meshes/drawer.obj" scale="2 1 1"/>
+  </geometry></collision></link>
   <link name="flap"><visual><geometry><sphere radius="0.05"/></geometry></visual></link>
   <joint name="hinge" type="revolute">
     <parent link="body"/><child link="lid"/>
@@ -193,7 +195,8 @@ void check_moved_part(const RealScanPlan& plan, const ScanSession& session) {
       const Vector3d expected = T_cs.R.transpose() * (motion.R * p_common + motion.t - T_cs.t);
       worst = std::max(worst, (scan.cloud.points[k] - expected).norm());
       // The ground-truth poses carry the part's model point (= p_common) to the scan point.
-      EXPECT_LT((scan.pose_moving.R * p_common + scan.pose_moving.t - scan.cloud.points[k]).norm(), 1e-12 * (1 + scale));
+      const Vector3d from_pose = scan.pose_moving.R * p_common + scan.pose_moving.t;
+      EXPECT_LT((from_pose - scan.cloud.points[k]).norm(), 1e-12 * (1 + scale));
     }
     EXPECT_LT(worst, 1e-12 * (1 + scale)) << "scan " << i;
     EXPECT_GT(moved, 0u);

@@ -129,7 +129,8 @@ RigidPose moving_in_base(const Joint& joint, double value) {
 }
 
 double metres_per_unit(const std::string& units) {
-  for (const auto& [names, scale] : {std::pair<std::vector<std::string>, double>{{"m", "metre", "metres", "meter", "meters"}, 1.0},
+  using Names = std::vector<std::string>;
+  for (const auto& [names, scale] : {std::pair<Names, double>{{"m", "metre", "metres", "meter", "meters"}, 1.0},
                                      {{"cm", "centimetre", "centimetres", "centimeter", "centimeters"}, 0.01},
                                      {{"mm", "millimetre", "millimetres", "millimeter", "millimeters"}, 0.001}})
     for (const auto& name : names)

@@ -121,7 +121,8 @@ double triangulated_range(double true_range, const Eigen::Vector3d& ray, const T
 }  // namespace
 
 PointCloud scan_scene(const RayCaster& scene, const RigidPose& T_world_from_sensor,
-                      const RangeSensor& sensor, std::mt19937_64& rng, bool organized) {
+                      const RangeSensor& sensor, std::mt19937_64& rng, bool organized,
+                      double* depth_scale_out) {
   const PinholeCamera& cam = sensor.camera;
   const RangeErrorModel& e = sensor.errors;
   const std::vector<PixelHit> hits = cast_all(scene, T_world_from_sensor, sensor);
@@ -135,6 +136,7 @@ PointCloud scan_scene(const RayCaster& scene, const RigidPose& T_world_from_sens
   // near side only (the far side's return is the stronger one there).
   const bool laser = e.kind == SensorKind::laser;
   const double depth_scale = laser ? 1.0 : 1.0 + e.depth_scale_sigma * gaussian(rng);
+  if (depth_scale_out) *depth_scale_out = depth_scale;
 
   PointCloud cloud;
   if (organized) {

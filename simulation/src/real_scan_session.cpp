@@ -29,7 +29,8 @@ std::array<double, 6> six_numbers(const std::string& text, const std::string& wh
     if (!std::getline(in, item, ',')) throw UsageError(what + " needs six comma-separated numbers");
     char* end = nullptr;
     x = std::strtod(item.c_str(), &end);
-    if (end == item.c_str() || *end != '\0' || !std::isfinite(x)) throw UsageError(what + ": '" + item + "' is not a number");
+    if (end == item.c_str() || *end != '\0' || !std::isfinite(x))
+      throw UsageError(what + ": '" + item + "' is not a number");
   }
   if (std::getline(in, item, ',')) throw UsageError(what + " needs six comma-separated numbers");
   return v;

@@ -104,7 +104,7 @@ TriangleMesh room_walls(const ArticulatedObject& object, const ObjectExtent& ext
   Eigen::Vector3d towards_sensor = object.view_direction - object.view_direction.dot(up) * up;
   if (towards_sensor.norm() < 1e-6) towards_sensor = any_perpendicular(up);
   towards_sensor.normalize();
-  const Eigen::Vector3d left = up.cross(towards_sensor);  // the sensor's left, seen from it
+  const Eigen::Vector3d right = up.cross(towards_sensor);  // the sensor's image +x
   const double floor_height = lowest_height(object.base, RigidPose(), up);
   const Eigen::Vector3d foot = extent.center + (floor_height - up.dot(extent.center)) * up;
   TriangleMesh walls;
@@ -116,8 +116,8 @@ TriangleMesh room_walls(const ArticulatedObject& object, const ObjectExtent& ext
     w.triangles = {{0, 1, 2}, {0, 2, 3}};
     append(walls, w);
   };
-  add_wall(foot - 1.5 * extent.radius * towards_sensor, left);
-  add_wall(foot + 1.5 * extent.radius * left, towards_sensor);
+  add_wall(foot - 1.5 * extent.radius * towards_sensor, right);
+  add_wall(foot + 1.5 * extent.radius * right, towards_sensor);
   return walls;
 }
 
@@ -182,7 +182,7 @@ SensorSetup default_sensor_setup(const ArticulatedObject& object, const ScanPlan
     e.triangulation.disparity_sigma_px = 0.07;
     e.triangulation.disparity_step_px = 0.125;
     e.depth_scale_sigma = 0.002;
-    e.max_incidence_deg = 70.0;
+    e.max_incidence_deg = 75.0;
   } else {
     // Kinect v2 (Fankhauser et al., ICAR 2015: about 1.5 mm at 1 m, growing with range) and
     // Azure Kinect DK (systematic error < 11 mm + 0.1% of the range, multipath in corners).
@@ -232,7 +232,7 @@ ScanSession simulate_session(const ArticulatedObject& object, const SensorSetup&
       append(scene, background);
       labels.resize(scene.triangles.size(), kLabelTable);
       const RayCaster caster(scene, labels);
-      scan.cloud = scan_scene(caster, scan.T_world_from_sensor, setup.sensor, sensor_rng, organized);
+      scan.cloud = scan_scene(caster, scan.T_world_from_sensor, setup.sensor, sensor_rng, organized, &scan.depth_scale);
     }
     session.scans.push_back(std::move(scan));
   }
@@ -393,9 +393,10 @@ void write_session(const ScanSession& session, const ArticulatedObject& object,
   if (plan.table || plan.floor || plan.walls)
     gt["background_motion"] = plan.reposition ? "the object was moved on it between scans (background, not a part)"
                                               : "static with the base";
-  if (plan.handheld)
-    for (int i = 0; i < static_cast<int>(session.scans.size()); ++i)
-      gt["scans"][i]["pose_world_from_sensor"] = json_matrix(session.scans[i].T_world_from_sensor);
+  for (int i = 0; i < static_cast<int>(session.scans.size()); ++i) {
+    if (plan.handheld) gt["scans"][i]["pose_world_from_sensor"] = json_matrix(session.scans[i].T_world_from_sensor);
+    if (err.kind != SensorKind::laser && session.scanned) gt["scans"][i]["depth_scale"] = session.scans[i].depth_scale;
+  }
   write_scan_set(session, gt, plan.seed, output);
 }
 

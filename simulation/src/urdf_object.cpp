@@ -222,7 +222,8 @@ ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection&
       out.z() = 0.0;
       if (out.norm() > 1e-9) {
         out.normalize();
-        object.view_direction = (out + 0.5 * Eigen::Vector3d::UnitZ().cross(out) + 0.7 * Eigen::Vector3d::UnitZ()).normalized();
+        const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+        object.view_direction = (out + 0.5 * up.cross(out) + 0.7 * up).normalized();
       }
     }
   } catch (const UrdfError& e) {

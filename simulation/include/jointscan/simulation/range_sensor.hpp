@@ -21,12 +21,12 @@
 namespace jointscan::sim {
 
 // Per-point labels of simulated scans (`label` vertex property). Surface labels are those of
-// the scene's triangles: 0 base part, 1 moving part, 3 support plane (table). Points that lie
-// on no surface (outlier returns, mixed pixels) get kLabelOutlier. (2 is left out: the
-// pipeline uses it for "unassigned".)
+// the scene's triangles: 0 base part, 1 moving part, 3 background (table, floor, walls).
+// Points that lie on no surface (outlier returns, mixed pixels) get kLabelOutlier. (2 is
+// left out: the pipeline uses it for "unassigned".)
 constexpr int kLabelBase = 0;
 constexpr int kLabelMoving = 1;
-constexpr int kLabelTable = 3;
+constexpr int kLabelTable = 3;  // any background surface: table, floor, walls
 constexpr int kLabelOutlier = 4;
 
 struct PinholeCamera {
@@ -96,7 +96,9 @@ struct RangeSensor {
 // One scan of `scene` seen from `T_world_from_sensor`. The cloud holds points (sensor frame)
 // and labels; with `organized`, also the height x width range grid (-1 = no return).
 // Deterministic given the state of `rng` (casting is parallel, the error model serial).
+// `depth_scale`, when given, receives the scan's depth-scale factor 1 + s (1 for a laser).
 PointCloud scan_scene(const RayCaster& scene, const RigidPose& T_world_from_sensor,
-                      const RangeSensor& sensor, std::mt19937_64& rng, bool organized);
+                      const RangeSensor& sensor, std::mt19937_64& rng, bool organized,
+                      double* depth_scale = nullptr);
 
 }  // namespace jointscan::sim

@@ -20,7 +20,8 @@ struct ScanPlan {
   bool table = false;                // a support plate under the object (label 3)
   // The room (label 3, static in the world: with the base unless the object is repositioned):
   // a floor under the object reaching past the sensor, and two walls meeting in a corner
-  // behind it (one across the view, one on its left), 1.5 bounding radii from its centre.
+  // behind it (one across the view, one on the sensor's right), 1.5 bounding radii from its
+  // centre.
   bool floor = false;
   bool walls = false;
   // Hand-held sensor (scans after the first): the sensor is carried around the static scene,
@@ -55,7 +56,7 @@ std::vector<double> default_joint_values(const ArticulatedObject& object, int sc
 // 0.2% outliers, no returns beyond 80 deg incidence; then per kind of sensor:
 // - laser: noise 1e-3 of the diameter along the ray, constant;
 // - structured light: Kinect v1 figures (75 mm baseline, 580 px focal length, disparity noise
-//   0.07 px, step 1/8 px), depth-scale error 0.2% per scan, no returns beyond 70 deg;
+//   0.07 px, step 1/8 px), depth-scale error 0.2% per scan, no returns beyond 75 deg;
 // - tof: Kinect v2 / Azure Kinect figures (noise 1 mm + 0.1% of the range, flying pixels at
 //   half of the edge pixels, multipath bias up to 10 mm within 0.2 m, scale error 0.1%).
 // The metric figures are converted with the object's units (metres_per_unit); an object in
@@ -72,6 +73,7 @@ struct SimulatedScan {
   double joint_value = 0.0;
   RigidPose pose_base, pose_moving;  // part model frame -> this scan's (sensor) frame
   RigidPose T_world_from_sensor;     // where the sensor was (moves only when hand-held)
+  double depth_scale = 1.0;          // the sensor's depth-scale factor in this scan
   PointCloud cloud;                  // sensor frame, with labels; empty when not scanned
 };
 
