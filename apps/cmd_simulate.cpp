@@ -23,7 +23,7 @@ namespace {
 int run_from_scans(const std::string& dir, const std::string& conf, const std::string& files,
                    const std::string& cut, const std::vector<double>& hinge, const std::vector<double>& slide,
                    const std::string& units, const std::vector<double>& angles, const std::string& out_dir,
-                   bool ascii) {
+                   bool ascii, bool unorganized) {
   if (conf.empty()) throw UsageError("--from-scans needs --poses FILE");
   if (cut.empty()) throw UsageError("--from-scans needs --cut");
   if (hinge.empty() == slide.empty()) throw UsageError("--from-scans needs one of --hinge and --slide");
@@ -67,7 +67,12 @@ int run_from_scans(const std::string& dir, const std::string& conf, const std::s
   }
   joint.min_value = *std::min_element(plan.joint_values.begin(), plan.joint_values.end());
   joint.max_value = *std::max_element(plan.joint_values.begin(), plan.joint_values.end());
-  const sim::ScanSession session = sim::session_from_real_scans(plan);
+  sim::ScanSession session = sim::session_from_real_scans(plan);
+  if (unorganized)
+    for (auto& scan : session.scans) {
+      scan.cloud.grid.clear();
+      scan.cloud.grid_rows = scan.cloud.grid_cols = 0;
+    }
   sim::SessionOutput output;
   output.dir = out_dir;
   output.encoding = ascii ? PlyEncoding::ascii : PlyEncoding::binary_little_endian;
@@ -232,7 +237,7 @@ int run_simulate(int argc, char** argv) {
 
   if (out_dir.empty()) throw UsageError("missing -o DIR (see --help)");
   if (!from_scans.empty()) return run_from_scans(from_scans, poses_conf, scan_files, cut_spec, hinge, slide, units,
-                                                 angles, out_dir, ascii);
+                                                 angles, out_dir, ascii, unorganized);
   if (angles.empty() && scans < 1) throw UsageError("--scans must be at least 1");
   if (width < 1 || height < 1 || width * static_cast<long>(height) > 100'000'000L)
     throw UsageError("--width and --height must be positive (and the image at most 1e8 pixels)");
