@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -20,7 +21,8 @@ namespace {
 using Eigen::Vector3d;
 
 // A base box with a lid hinged about an axis given by a rotated joint origin, a drawer on a
-// prismatic joint whose mesh is a package:// OBJ, and a mimic of the lid's hinge.
+// prismatic joint whose mesh is a package:// OBJ, a mimic of the lid's hinge on the lid and a
+// knob on the body that mimics the drawer's slide (twice its value, upwards).
 void write_test_package(const test::TempDir& dir) {
   std::filesystem::create_directories(dir.path() / "pkg/meshes");
   std::filesystem::create_directories(dir.path() / "pkg/urdf");
@@ -47,6 +49,12 @@ void write_test_package(const test::TempDir& dir) {
     <parent link="lid"/><child link="flap"/>
     <origin xyz="1 0 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
     <mimic joint="hinge" multiplier="2" offset="0"/>
+  </joint>
+  <link name="knob"><visual><geometry><sphere radius="0.05"/></geometry></visual></link>
+  <joint name="knob_joint" type="prismatic">
+    <parent link="body"/><child link="knob"/>
+    <origin xyz="0 0 0.5"/><axis xyz="0 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/>
+    <mimic joint="slide" multiplier="2" offset="0"/>
   </joint>
 </robot>
 )";
@@ -76,6 +84,7 @@ TEST(UrdfObject, JointFramesMovingSubtreeAndPackagePaths) {
   const auto [base_lo, base_hi] = bounding_box(lid.base);
   EXPECT_NEAR(base_hi.x(), 0.5 + 0.25 + 0.4, 1e-6);  // (OpenMesh reads floats)
   EXPECT_NEAR(base_lo.x(), -0.5, 1e-9);
+  EXPECT_NEAR(base_hi.z(), 0.5 + 2 * 0.25 + 0.05, 1e-9);  // the knob follows the slide
 
   UrdfSelection slide;
   slide.moving_joint = "slide";
@@ -84,6 +93,12 @@ TEST(UrdfObject, JointFramesMovingSubtreeAndPackagePaths) {
   EXPECT_NEAR((drawer.joint.axis - Vector3d::UnitX()).norm(), 0.0, 1e-12);
   EXPECT_DOUBLE_EQ(drawer.joint.max_value, 0.4);
   EXPECT_EQ(drawer.moving.triangles.size(), 2u);  // the one OBJ quad, fanned
+  // A mimic of the moving joint stays at its offset: the knob's top pole at z = 0.55.
+  auto has_vertex_at = [](const TriangleMesh& m, const Vector3d& p) {
+    return std::any_of(m.vertices.begin(), m.vertices.end(), [&](const Vector3d& v) { return (v - p).norm() < 1e-9; });
+  };
+  EXPECT_TRUE(has_vertex_at(drawer.base, Vector3d(0, 0, 0.55)));
+  EXPECT_TRUE(has_vertex_at(lid.base, Vector3d(0, 0, 1.05)));
 
   // Bad selections name the file and the problem.
   UrdfSelection none;  // two movable joints: the user must choose
