@@ -152,12 +152,14 @@ int run_simulate(int argc, char** argv) {
   args.option("--disparity-noise-px", "PX", "structured-light: disparity noise (default 0.07)", &disparity_sigma);
   args.option("--disparity-step-px", "PX", "structured-light: disparity quantisation step (default 0.125; "
               "0 = none)", &disparity_step);
-  args.option("--baseline", "L", "structured-light: projector-camera baseline (default 0.075 m)", &baseline);
-  args.option("--tof-noise", "L", "tof: constant part of the range noise (default 0.001 m)", &tof_noise);
+  args.option("--baseline", "L", "structured-light: projector-camera baseline (default 0.075 m, given in the "
+              "object's units)", &baseline);
+  args.option("--tof-noise", "L", "tof: constant part of the range noise (default 0.001 m, in the object's units)",
+              &tof_noise);
   args.option("--tof-noise-proportional", "F", "tof: part of the range noise proportional to the range "
               "(default 0.001)", &tof_noise_proportional);
   args.option("--multipath-bias", "L", "tof: largest multipath lengthening in a concave corner (default "
-              "0.01 m; 0 = none)", &multipath_bias);
+              "0.01 m, in the object's units; 0 = none)", &multipath_bias);
   args.option("--seed", "S", "random seed: same seed, same scans (default 1)", &seed);
   args.option("--width", "PX", "image columns (default 640, every sensor)", &width);
   args.option("--height", "PX", "image rows (default 480)", &height);
