@@ -261,6 +261,17 @@ struct BadCase {
   const char* expected;  // a word the message must contain
 };
 
+// Each case, written to DIR/NAME.ply, fails with an InputError naming the file and the problem.
+void expect_input_errors(const test::TempDir& dir, const std::vector<BadCase>& cases) {
+  for (const BadCase& bad : cases) {
+    const std::string path = dir.file(std::string(bad.name) + ".ply");
+    write_text(path, bad.content);
+    const std::string message = read_error(path);
+    EXPECT_NE(message.find(path), std::string::npos) << bad.name << ": '" << message << "'";
+    EXPECT_NE(message.find(bad.expected), std::string::npos) << bad.name << ": '" << message << "'";
+  }
+}
+
 std::string binary_vertices(int declared, int written) {
   std::string s = "ply\nformat binary_little_endian 1.0\nelement vertex " +
                   std::to_string(declared) +
@@ -278,7 +289,7 @@ TEST(Ply, MalformedFilesAreInputErrorsNamingFileAndProblem) {
                                 "element vertex 3\nproperty float x\nproperty float y\n"
                                 "property float z\nelement range_grid 4\n"
                                 "property list uchar int vertex_indices\nend_header\n";
-  const BadCase cases[] = {
+  const std::vector<BadCase> cases = {
       {"empty", "", "empty"},
       {"not_ply", "solid cube\nfacet normal 0 0 1\n", "not a PLY"},
       {"no_end_header", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "end_header"},
@@ -307,19 +318,129 @@ TEST(Ply, MalformedFilesAreInputErrorsNamingFileAndProblem) {
       {"grid_truncated", grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 1\n", "truncated"},
       {"grid_garbage", grid_head + "0 0 0\n1 0 0\n0 1 0\n1 2\n0\n1 z\n0\n", "not a number"},
   };
-  for (const BadCase& bad : cases) {
-    const std::string path = dir.file(std::string(bad.name) + ".ply");
-    write_text(path, bad.content);
-    const std::string message = read_error(path);
-    EXPECT_NE(message.find(path), std::string::npos) << bad.name << ": '" << message << "'";
-    EXPECT_NE(message.find(bad.expected), std::string::npos) << bad.name << ": '" << message << "'";
+  expect_input_errors(dir, cases);
+}
+
+// ---- hostile input (minimised from fuzzing, docs/robustness.md): an InputError naming the
+// file, or a reading bounded by the bytes present; never a crash, a hang or a huge allocation.
+
+std::string le_float(float v) {
+  char b[4];
+  std::memcpy(b, &v, 4);
+  return std::string(b, 4);
+}
+
+TEST(Ply, HostileHeadersAreInputErrors) {
+  test::TempDir dir("ply_hostile_header");
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  const std::vector<BadCase> cases = {
+      // A second vertex element after the faces would shrink the points below the faces'
+      // indices (a NaN vertex then made drop_nonfinite read past the points).
+      {"second_vertex",
+       "ply\nformat ascii 1.0\nelement vertex 3\n" + xyz +
+           "element face 1\nproperty list uchar int vertex_indices\nelement vertex 1\n" + xyz +
+           "end_header\n0 0 0\n1 0 0\nnan 1 0\n3 0 1 2\n0 0 0\n",
+       "a second 'vertex' element"},
+      {"second_grid",
+       "ply\nformat ascii 1.0\nobj_info num_cols 1\nobj_info num_rows 1\nelement vertex 1\n" + xyz +
+           "element range_grid 1\nproperty list uchar int vertex_indices\nelement range_grid 1\n"
+           "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0\n1 0\n",
+       "a second 'range_grid' element"},
+      {"duplicate_property", "ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\n"
+                             "property double x\nproperty double y\nproperty double z\nend_header\n1 2 3 4\n",
+       "property 'x' appears twice"},
+      {"too_many_vertices", "ply\nformat binary_little_endian 1.0\nelement vertex 2147483648\n" + xyz + "end_header\n",
+       "32-bit indices"},
+  };
+  expect_input_errors(dir, cases);
+}
+
+// An element without properties occupies no bytes whatever its count: it is read at once
+// (was: a loop over 2^63 items, a faces.reserve that threw length_error, an 8.6 GB grid).
+TEST(Ply, PropertylessElementsWithHugeCountsTakeNoTimeAndNoMemory) {
+  test::TempDir dir("ply_hostile_empty");
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  const std::string huge = "9223372036854775807";
+  for (const std::string format : {"ascii", "binary_little_endian"}) {
+    const std::string body = format == "ascii" ? "1 2 3\n" : le_float(1) + le_float(2) + le_float(3);
+    const std::string path = dir.file(format + ".ply");
+    write_text(path, "ply\nformat " + format + " 1.0\nobj_info num_cols 65536\nobj_info num_rows 32768\n"
+                     "element junk " + huge + "\nelement vertex 1\n" + xyz + "element face " + huge +
+                     "\nelement range_grid 2147483648\nelement more_junk " + huge + "\nend_header\n" + body);
+    const PointCloud c = read_ply(path);
+    ASSERT_EQ(c.size(), 1u) << format;
+    EXPECT_EQ(c.points[0], Eigen::Vector3d(1, 2, 3)) << format;
+    EXPECT_TRUE(c.faces.empty()) << format;
+    EXPECT_TRUE(c.grid.empty()) << format;
+  }
+  // With properties, such counts are caught against the bytes present.
+  const std::string path = dir.file("face_count.ply");
+  write_text(path, "ply\nformat binary_little_endian 1.0\nelement vertex 1\n" + xyz + "element face " + huge +
+                       "\nproperty list uchar int vertex_indices\nend_header\n" + le_float(1) + le_float(2) +
+                       le_float(3) + std::string(3, '\0'));
+  EXPECT_NE(read_error(path).find("truncated"), std::string::npos) << read_error(path);
+}
+
+// A label is an int: NaN, fractions and values beyond the int32 range are rejected (were cast
+// to int, undefined behaviour), in the ASCII, the binary fixed-size and the binary generic path.
+TEST(Ply, LabelsOutsideTheIntRangeAreInputErrors) {
+  test::TempDir dir("ply_hostile_label");
+  const std::string head = "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string v0 = le_float(0) + le_float(0) + le_float(0);
+  const char* const label = "vertex 1 has label";
+  const std::vector<BadCase> cases = {
+      {"ascii_nan", "ply\nformat ascii 1.0\n" + head + "property float label\nend_header\n0 0 0 1\n0 0 0 nan\n", label},
+      {"ascii_big", "ply\nformat ascii 1.0\n" + head + "property double label\nend_header\n0 0 0 1\n0 0 0 3e9\n", label},
+      {"ascii_fraction", "ply\nformat ascii 1.0\n" + head + "property float label\nend_header\n0 0 0 1\n0 0 0 0.5\n", label},
+      {"binary_nan", "ply\nformat binary_little_endian 1.0\n" + head + "property float label\nend_header\n" + v0 +
+                         le_float(1) + v0 + le_float(std::nanf("")), label},
+      {"binary_uint", "ply\nformat binary_little_endian 1.0\n" + head + "property uint label\nend_header\n" + v0 +
+                          std::string("\x01\0\0\0", 4) + v0 + std::string("\xff\xff\xff\xff", 4), label},
+      // A list property makes the records variable-sized: the generic binary path.
+      {"binary_generic_big",
+       "ply\nformat binary_little_endian 1.0\n" + head + "property float label\nproperty list uchar uchar extra\n"
+       "end_header\n" + v0 + le_float(1) + std::string(1, '\0') + v0 + le_float(-3e9f) + std::string(1, '\0'), label},
+  };
+  expect_input_errors(dir, cases);
+  // Labels at the ends of the range are read exactly.
+  const std::string path = dir.file("extremes.ply");
+  write_text(path, "ply\nformat ascii 1.0\n" + head + "property double label\nend_header\n"
+                   "0 0 0 -2147483648\n0 0 0 2147483647\n");
+  EXPECT_EQ(read_ply(path).labels, (std::vector<std::int32_t>{-2147483648, 2147483647}));
+}
+
+// ASCII numbers beyond double's range read as +-inf (the vertex is dropped as non-finite) or
+// as zero, never as an unset value (from_chars leaves it so).
+TEST(Ply, AsciiOverflowIsInfiniteAndUnderflowZero) {
+  test::TempDir dir("ply_hostile_range");
+  const std::string path = dir.file("range.ply");
+  write_text(path, "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+                   "property double z\nend_header\n1 1e400 2\n1e-400 -1e-400 3\n-1e999 0 0\n");
+  PlyReadStats stats;
+  const PointCloud c = read_ply(path, &stats);
+  EXPECT_EQ(stats.dropped_nonfinite, 2u);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c.points[0], Eigen::Vector3d(0, 0, 3));
+}
+
+// The reader works on bytes in memory as it does on the file.
+TEST(Ply, ParseFromMemoryNamesTheSource) {
+  const std::string text = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                           "property float z\nend_header\n1 2 3\n";
+  EXPECT_EQ(parse_ply(text, "memory").points.at(0), Eigen::Vector3d(1, 2, 3));
+  try {
+    parse_ply(text.substr(0, 40), "some name");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("some name: "), std::string::npos) << e.what();
   }
 }
 
 TEST(Ply, MissingFileAndDirectoryAreInputErrors) {
   test::TempDir dir("ply_missing");
   EXPECT_NE(read_error(dir.file("nope.ply")).find("no such file"), std::string::npos);
-  EXPECT_NE(read_error(dir.path().string()).find("not a regular file"), std::string::npos);
+  EXPECT_NE(read_error(dir.path().string()).find("is a directory"), std::string::npos);
+  EXPECT_NE(read_error("/dev/zero").find("/dev/zero: is not a regular file"), std::string::npos);
 }
 
 TEST(Ply, WriteIntoMissingFolderFailsAndLeavesNothing) {

@@ -4,8 +4,10 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <string_view>
 #include <system_error>
@@ -16,6 +18,7 @@
 #include <unistd.h>
 
 #include "jointscan/errors.hpp"
+#include "jointscan/input_file.hpp"
 #include "jointscan/io/atomic_file.hpp"
 
 namespace jointscan {
@@ -133,6 +136,15 @@ Header parse_header(const std::string& path, std::string_view buf) {
       if (!(in >> e.name >> count) || count < 0)
         fail(line_no, "malformed element line '" + line + "'");
       e.count = static_cast<std::size_t>(count);
+      // The elements we interpret must be unique: a second vertex element would change the
+      // vertex count after faces were checked against it.
+      const bool interpreted = e.name == "vertex" || e.name == "face" || e.name == "range_grid";
+      if (interpreted && std::any_of(h.elements.begin(), h.elements.end(),
+                                     [&](const Element& other) { return other.name == e.name; }))
+        fail(line_no, "a second '" + e.name + "' element");
+      // Vertex indices are 32-bit (faces, range grid).
+      if (e.name == "vertex" && count > std::numeric_limits<std::int32_t>::max())
+        fail(line_no, "more vertices (" + std::to_string(count) + ") than 32-bit indices can address");
       h.elements.push_back(e);
     } else if (word == "property") {
       if (h.elements.empty()) fail(line_no, "property before any element");
@@ -154,6 +166,8 @@ Header parse_header(const std::string& path, std::string_view buf) {
       }
       if (p.name.empty()) fail(line_no, "property without a name");
       Element& e = h.elements.back();
+      if (std::any_of(e.props.begin(), e.props.end(), [&](const Property& q) { return q.name == p.name; }))
+        fail(line_no, "property '" + p.name + "' appears twice in element '" + e.name + "'");
       if (e.name == "vertex") {
         p.slot = vertex_slot(p.name);
         if (p.slot != Slot::skip && p.is_list)
@@ -262,6 +276,9 @@ class AsciiInput {
       *bad = std::string(start, stop);
       return false;
     }
+    // from_chars leaves the value unset when it over- or underflows; strtod gives +-inf
+    // (such a vertex is then dropped as non-finite) or the nearest denormal / zero.
+    if (ec == std::errc::result_out_of_range) *v = std::strtod(std::string(p_, ptr).c_str(), nullptr);
     p_ = ptr;
     return true;
   }
@@ -410,7 +427,9 @@ class BodyReader {
       if (!value(p.type, &v)) truncated(e, i);
   }
 
+  // A property-less element occupies no bytes, whatever its count: nothing to read.
   void skip_element(const Element& e) {
+    if (e.props.empty()) return;
     check_plausible(e);
     for (std::size_t i = 0; i < e.count; ++i)
       for (const Property& p : e.props) skip_property(e, i, p);
@@ -456,11 +475,13 @@ class BodyReader {
       if (p.slot != Slot::skip) used.emplace_back(stride, &p);
       stride += type_size(p.type);
     }
-    if (in_.remaining() < e.count * stride) truncated(e, in_.remaining() / stride);
+    if (e.count > in_.remaining() / stride) truncated(e, in_.remaining() / stride);
     if (e.count == 0) return true;
     const char* base = in_.position();
     const bool swap = in_.swapped();
-    for (const auto& [offset, p] : used) {
+    for (const auto& used_column : used) {
+      const std::size_t offset = used_column.first;  // a plain variable: lambdas capture it
+      const Property* p = used_column.second;
       const Slot slot = p->slot;
       const Type type = p->type;
       if ((slot == Slot::nx || slot == Slot::ny || slot == Slot::nz) && !normals) continue;
@@ -491,7 +512,7 @@ class BodyReader {
             column([c](std::size_t i, T v) { c->confidence[i] = static_cast<float>(v); });
             break;
           case Slot::label:
-            column([c](std::size_t i, T v) { c->labels[i] = static_cast<std::int32_t>(v); });
+            column([this, c](std::size_t i, T v) { c->labels[i] = label(static_cast<double>(v), i); });
             break;
           case Slot::skip: break;
         }
@@ -529,8 +550,8 @@ class BodyReader {
     }
   }
 
-  static void store(Slot slot, Type type, double v, std::size_t i, bool normals, bool colors,
-                    PointCloud* c) {
+  void store(Slot slot, Type type, double v, std::size_t i, bool normals, bool colors,
+             PointCloud* c) const {
     switch (slot) {
       case Slot::x: c->points[i].x() = v; break;
       case Slot::y: c->points[i].y() = v; break;
@@ -542,15 +563,26 @@ class BodyReader {
       case Slot::green: if (colors) c->colors[i][1] = color_byte(type, v); break;
       case Slot::blue: if (colors) c->colors[i][2] = color_byte(type, v); break;
       case Slot::confidence: c->confidence[i] = static_cast<float>(v); break;
-      case Slot::label: c->labels[i] = static_cast<std::int32_t>(v); break;
+      case Slot::label: c->labels[i] = label(v, i); break;
       case Slot::skip: break;
     }
   }
 
-  // Colors stored as floats are in [0, 1]; as integers in [0, 255].
+  // Colors stored as floats are in [0, 1]; as integers in [0, 255]. Clamped before rounding
+  // (NaN as 0), so that any stored value gives a byte.
   static std::uint8_t color_byte(Type t, double v) {
     if (!is_integer(t)) v *= 255.0;
-    return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+    if (!(v > 0.0)) return 0;
+    return static_cast<std::uint8_t>(std::lround(std::min(v, 255.0)));
+  }
+
+  // Vertex i's label: a whole number in the int32 range (anything else has no int value).
+  std::int32_t label(double v, std::size_t i) const {
+    if (!(v >= std::numeric_limits<std::int32_t>::min() && v <= std::numeric_limits<std::int32_t>::max()) ||
+        v != std::floor(v))
+      fail("vertex " + std::to_string(i) + " has label " + std::to_string(v) +
+           ", not a whole number in the 32-bit integer range");
+    return static_cast<std::int32_t>(v);
   }
 
   // The vertex index of a list entry, checked against the vertex count.
@@ -569,6 +601,7 @@ class BodyReader {
   // range grid store their indices this way); every other property of the item is skipped.
   template <typename Use>
   void for_each_index_list(const Element& e, Use use, std::size_t first = 0) {
+    if (e.props.empty()) return;  // no bytes, whatever the count
     std::vector<double> values;
     std::vector<char> index_list;  // per property, decided once per element
     for (const Property& p : e.props) index_list.push_back(is_index_list(p));
@@ -592,8 +625,16 @@ class BodyReader {
     }
   }
 
+  static bool has_index_list(const Element& e) {
+    return std::any_of(e.props.begin(), e.props.end(), is_index_list);
+  }
+
   void read_faces(const Element& e, std::size_t vertex_count, PointCloud* c) {
-    check_plausible(e);
+    if (!has_index_list(e)) {  // no vertex indices, no faces
+      skip_element(e);
+      return;
+    }
+    check_plausible(e);  // each face takes at least a byte: the reserve is bounded by the file
     c->faces.reserve(c->faces.size() + e.count);
     std::vector<std::int32_t> polygon;
     for_each_index_list(e, [&](std::size_t i, const std::vector<double>& values) {
@@ -609,11 +650,13 @@ class BodyReader {
   void read_grid(const Element& e, std::size_t vertex_count, PointCloud* c) {
     const bool shaped = h_.grid_rows > 0 && h_.grid_cols > 0 &&
                         static_cast<std::size_t>(h_.grid_rows) * h_.grid_cols == e.count;
-    if (!shaped) {  // without num_rows x num_cols matching the count the grid is meaningless
+    // Without num_rows x num_cols matching the count, or without vertex indices, the grid is
+    // meaningless.
+    if (!shaped || !has_index_list(e)) {
       skip_element(e);
       return;
     }
-    check_plausible(e);
+    check_plausible(e);  // each cell takes at least a byte: the grid is bounded by the file
     c->grid.assign(e.count, -1);
     std::size_t i = 0;
     if constexpr (std::is_same_v<Input, AsciiInput>) {
@@ -690,8 +733,8 @@ class MappedFile {
   explicit MappedFile(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(located(path, 0, "no such file"));
-    if (!std::filesystem::is_regular_file(path, ec))
-      throw InputError(located(path, 0, "not a regular file"));
+    // No size limit: the file is mapped, not copied, and what is read from it is bounded by it.
+    check_input_file(path, "a PLY file", std::numeric_limits<std::uintmax_t>::max());
     const int fd = ::open(path.c_str(), O_RDONLY);
     if (fd < 0) throw InputError(located(path, 0, std::string("cannot open: ") + std::strerror(errno)));
     struct stat st;
@@ -759,20 +802,28 @@ class Writer {
 
 PointCloud read_ply(const std::string& path, PlyReadStats* stats, const PlyReadOptions& options) {
   const MappedFile file(path);
-  const std::string_view buf = file.text();
-  const Header h = parse_header(path, buf);
-  PointCloud cloud;
-  if (h.format == Format::ascii)
-    cloud = BodyReader<AsciiInput>(path, h, AsciiInput(buf, h.data_offset), options).read();
-  else
-    cloud = BodyReader<BinaryInput>(
-                path, h, BinaryInput(buf, h.data_offset, h.format == Format::binary_be), options)
-                .read();
-  PlyReadStats s;
-  s.vertices_in_file = cloud.points.size();
-  s.dropped_nonfinite = drop_nonfinite(&cloud);
-  if (stats) *stats = s;
-  return cloud;
+  return parse_ply(file.text(), path, stats, options);
+}
+
+PointCloud parse_ply(std::string_view bytes, const std::string& source, PlyReadStats* stats,
+                     const PlyReadOptions& options) {
+  // Every allocation is bounded by a small multiple of the input size (docs/robustness.md);
+  // should one still fail, it is this input that cannot be read, not an internal error.
+  return read_with_memory_errors_as_input_errors(source, [&] {
+    const Header h = parse_header(source, bytes);
+    PointCloud cloud;
+    if (h.format == Format::ascii)
+      cloud = BodyReader<AsciiInput>(source, h, AsciiInput(bytes, h.data_offset), options).read();
+    else
+      cloud = BodyReader<BinaryInput>(
+                  source, h, BinaryInput(bytes, h.data_offset, h.format == Format::binary_be), options)
+                  .read();
+    PlyReadStats s;
+    s.vertices_in_file = cloud.points.size();
+    s.dropped_nonfinite = drop_nonfinite(&cloud);
+    if (stats) *stats = s;
+    return cloud;
+  });
 }
 
 void write_ply(const std::string& path, const PointCloud& c, PlyEncoding encoding) {

@@ -14,6 +14,7 @@
 //   (see tests/test_ply.cpp for the property checks; speed is measured by bench_registration).
 #include <cstddef>
 #include <string>
+#include <string_view>
 
 #include "jointscan/io/point_cloud.hpp"
 
@@ -40,6 +41,12 @@ struct PlyReadOptions {
 // and the problem for a missing, truncated or malformed file.
 PointCloud read_ply(const std::string& path, PlyReadStats* stats = nullptr,
                     const PlyReadOptions& options = {});
+
+// The same for the bytes of a PLY file already in memory; `source` names it in messages.
+// No input of n bytes makes it allocate more than a small multiple of n (plus a constant),
+// and it only throws InputError (docs/robustness.md).
+PointCloud parse_ply(std::string_view bytes, const std::string& source,
+                     PlyReadStats* stats = nullptr, const PlyReadOptions& options = {});
 
 // Writes every non-empty attribute of `cloud`, completely or not at all (temporary + rename).
 // x, y, z are written as double (lossless); normals and confidence as float.
