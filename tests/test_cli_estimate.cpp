@@ -148,6 +148,10 @@ TEST(CliEstimate, MalformedInputExits2WithFileAndLine) {
   const auto r = run_jointscan("estimate " + quoted(missing));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(missing), std::string::npos) << r.err;
+  // A device is refused at once (reading it grew to gigabytes).
+  const auto device = run_jointscan("estimate /dev/zero");
+  EXPECT_EQ(device.exit_code, 2);
+  EXPECT_NE(device.err.find("/dev/zero: is not a regular file"), std::string::npos) << device.err;
 }
 
 TEST(CliEstimate, DegenerateMotionExits1WithAReason) {

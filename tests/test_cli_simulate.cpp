@@ -81,6 +81,15 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
   write_text(dir.file("malformed.json"), R"({"name": "x", "base": {"meshes": [)");
   write_text(dir.file("zero_axis.json"), box_object(R"({"type": "revolute", "axis": [0,0,0], "range_deg": [0, 90]})"));
   write_text(dir.file("good.json"), box_object(R"({"type": "revolute", "axis": [1,0,0], "point": [0,0,0.2], "range_deg": [0, 90]})"));
+  // Hostile descriptions (docs/robustness.md): a message naming the file and its field, never
+  // "internal error", a crash (the 60000-deep transform), or a message about an option.
+  const std::string revolute = R"({"type": "revolute", "axis": [1,0,0], "range_deg": [0, 90]})";
+  write_text(dir.file("overflow.json"), box_object(R"({"type": "revolute", "axis": [1e400,0,0], "range_deg": [0, 90]})"));
+  write_text(dir.file("huge_box.json"), box_object(revolute, R"({"box": {"min": [0,0,0], "max": [1e308,1,1]}})"));
+  write_text(dir.file("huge_range.json"), box_object(R"({"type": "prismatic", "axis": [1,0,0], "range": [0, 1e300]})"));
+  write_text(dir.file("deep.json"), box_object(revolute, R"({"box": {"min": [0,0,0], "max": [1,1,1]}, "transform": )" +
+                                                           std::string(60000, '[') + std::string(60000, ']') + "}"));
+  std::filesystem::create_directory(dir.file("folder.json"));
   const std::vector<BadInput> cases = {
       {"missing mesh", "--object " + dir.file("missing_mesh.json"), "no_such_mesh.stl: mesh file not found"},
       {"unknown builtin", "--object builtin:teapot", "unknown builtin object 'teapot'"},
@@ -90,6 +99,12 @@ TEST(CliSimulate, BadInputExitsTwoWithAClearMessage) {
       {"angle outside range (file)", "--object " + dir.file("good.json") + " --angles -10,20", "outside the range [0, 90]"},
       {"missing description", "--object " + dir.file("nope.json"), "nope.json: cannot open"},
       {"bad number", "--object builtin:pliers --noise abc", "--noise"},
+      {"number beyond double", "--object " + dir.file("overflow.json"), "overflow.json: malformed JSON"},
+      {"box of 1e308", "--object " + dir.file("huge_box.json"), "huge_box.json: 'max' value 1e+308 is too large"},
+      {"prismatic range 1e300", "--object " + dir.file("huge_range.json"), "huge_range.json: 'range' value 1e+300 is too large"},
+      {"nested 60000 deep", "--object " + dir.file("deep.json"), "deep.json: nested deeper than 64 levels"},
+      {"a directory", "--object " + dir.file("folder.json"), "folder.json: is a directory"},
+      {"a device", "--object /dev/zero", "/dev/zero: is not a regular file"},
   };
   for (const auto& c : cases) {
     const std::string out = dir.file("out_" + std::to_string(&c - cases.data()));

@@ -1,7 +1,11 @@
 // Pose files (pose_io.hpp): every format of SPEC.md and every class of malformed input.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
+#include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "jointscan/errors.hpp"
 #include "jointscan/estimation/pose_io.hpp"
@@ -121,4 +125,44 @@ TEST(PoseIo, EachMalformedInputClassNamesFileAndLine) {
   EXPECT_NE(message.find(missing + ": "), std::string::npos) << message;
   EXPECT_NE(message.find("cannot open"), std::string::npos) << message;
   EXPECT_NE(read_error(dir.path().string()).find("directory"), std::string::npos);
+}
+
+// Quaternions far from unit length are normalised without overflow or underflow: (1e200, 0,
+// 0, 1e200) and (1e-200, 0, 0, 1e-200) are both 90 degrees about x (the first was read as
+// the identity, the second as a zero quaternion).
+TEST(PoseIo, QuaternionsOfAnyMagnitudeAreNormalised) {
+  test::TempDir dir("pose_scale");
+  const Eigen::Matrix3d rx90 = rotation_about(Eigen::Vector3d::UnitX(), M_PI / 2);
+  const PoseFile f = read_pose_file(write(dir, "scale.txt",
+                                          "0 0 0 1e200 0 0 1e200\n0 0 0 1e-200 0 0 1e-200\n"
+                                          "0 0 0 4.9e-324 0 0 4.9e-324\n0 0 0 1.7e308 0 0 1.7e308\n"));
+  ASSERT_EQ(f.poses.size(), 4u);
+  for (const RigidPose& p : f.poses) EXPECT_LT((p.R - rx90).norm(), 1e-12) << p.R;
+}
+
+// Only regular files are read: a device would grow without end, a FIFO would block.
+TEST(PoseIo, DevicesPipesAndHugeFilesAreRejected) {
+  test::TempDir dir("pose_special");
+  EXPECT_NE(read_error("/dev/zero").find("/dev/zero: is not a regular file"), std::string::npos)
+      << read_error("/dev/zero");
+  const std::string fifo = dir.file("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(read_error(fifo).find(fifo + ": is not a regular file"), std::string::npos) << read_error(fifo);
+  // A sparse file past the size cap is rejected before anything is read.
+  const std::string huge = write(dir, "huge.txt", "0 0 0 0 0 0 1\n");
+  std::filesystem::resize_file(huge, std::uintmax_t{257} << 20);
+  EXPECT_NE(read_error(huge).find("more than a pose file may have"), std::string::npos) << read_error(huge);
+}
+
+// Poses are parsed from any stream, with the given name in messages.
+TEST(PoseIo, ParseFromTextNamesTheSource) {
+  std::istringstream good("# c\n1 2 3 0 0 0 1\n");
+  EXPECT_EQ(parse_pose_text(good, "text").poses.size(), 1u);
+  std::istringstream bad("1 2 3 0 0 0 1\n1 2 3 0 0 0 0\n");
+  try {
+    parse_pose_text(bad, "some name");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("some name:2: zero quaternion"), std::string::npos) << e.what();
+  }
 }

@@ -257,5 +257,34 @@ TEST(ScanSession, GroundTruthMapsPrismaticScansOntoTheReference) {
   check_ground_truth(o, plan, 240);
 }
 
+// Description text parsed in memory: nesting up to the limit (64) is accepted in keys the
+// reader ignores, deeper is rejected while parsing; coordinates too large for squared
+// distances are rejected naming the field.
+TEST(ObjectDescription, NestingAndMagnitudeLimits) {
+  auto description = [](int depth, const std::string& axis) {
+    return R"({"extra": )" + std::string(depth, '[') + std::string(depth, ']') +
+           R"(, "base": {"meshes": [{"box": {"min": [0,0,0], "max": [1,1,1]}}]},
+              "moving": {"meshes": [{"box": {"min": [0,0,1], "max": [1,1,2]}}]},
+              "joint": {"type": "revolute", "axis": )" + axis + R"(, "range_deg": [0, 90]}})";
+  };
+  auto error = [](const std::string& text) -> std::string {
+    try {
+      parse_object_description(text, "desc.json", "");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const ArticulatedObject o = parse_object_description(description(63, "[0, 0, 3]"), "desc.json", "");
+  EXPECT_EQ(o.joint.axis, Vector3d::UnitZ());
+  EXPECT_EQ(o.name, "desc");
+  EXPECT_NE(error(description(64, "[0, 0, 3]")).find("desc.json: nested deeper than 64 levels"), std::string::npos)
+      << error(description(64, "[0, 0, 3]"));
+  EXPECT_NE(error(description(1, "[0, 0, 1e200]")).find("desc.json: 'axis' value 1e+200 is too large"), std::string::npos)
+      << error(description(1, "[0, 0, 1e200]"));
+  EXPECT_NE(error(description(1, "[0, 0, 1e400]")).find("desc.json: malformed JSON"), std::string::npos)
+      << error(description(1, "[0, 0, 1e400]"));
+}
+
 }  // namespace
 }  // namespace jointscan::sim

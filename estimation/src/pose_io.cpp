@@ -6,10 +6,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "jointscan/errors.hpp"
+#include "jointscan/input_file.hpp"
 
 namespace jointscan {
 namespace {
@@ -64,9 +66,13 @@ double parse_number(const std::string& text, const std::string& column, const Lo
 // values = x y z qx qy qz qw
 RigidPose make_pose(const std::array<double, 7>& v, const Location& at) {
   Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-  const double norm = q.norm();
-  if (!(norm > 1e-12)) throw InputError(located(at.path, at.line, "zero quaternion"));
-  q.coeffs() /= norm;
+  // Normalised in two steps, first by the largest |component|, so that the norm neither
+  // overflows (1e200) nor underflows (1e-200): any non-zero quaternion is a rotation.
+  const double largest = q.coeffs().cwiseAbs().maxCoeff();
+  if (largest == 0.0)
+    throw InputError(located(at.path, at.line, "zero quaternion (qx = qy = qz = qw = 0 is no rotation)"));
+  q.coeffs() /= largest;
+  q.coeffs() /= q.coeffs().norm();
   RigidPose p;
   p.R = q.toRotationMatrix();
   p.t = Eigen::Vector3d(v[0], v[1], v[2]);
@@ -74,6 +80,10 @@ RigidPose make_pose(const std::array<double, 7>& v, const Location& at) {
 }
 
 const char* const kColumns[7] = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
+
+// A pose line takes some 30 to 100 bytes: 256 MiB is millions of poses, and keeps what a
+// file can make us allocate bounded (docs/robustness.md).
+constexpr std::uintmax_t kMaxPoseFileBytes = std::uintmax_t{256} << 20;
 
 }  // namespace
 
@@ -95,56 +105,48 @@ const char* pose_format_name(PoseFormat format) {
   return "?";
 }
 
-PoseFile read_pose_file(const std::string& path, PoseFormat format) {
-  if (std::filesystem::is_directory(path))
-    throw InputError(located(path, 0, "is a directory, not a pose file"));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(located(path, 0, "cannot open pose file (missing or unreadable)"));
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  if (in.bad()) throw InputError(located(path, 0, "read error"));
+namespace {
 
-  std::size_t first = 0;
-  while (first < lines.size() && !is_content(lines[first])) ++first;
-  if (first == lines.size()) throw InputError(located(path, 0, "empty file: no poses"));
-
+// The poses of `in`, parsed line by line as they are read: nothing but the poses is kept.
+PoseFile parse_poses(std::istream& in, const std::string& path, PoseFormat format) {
   PoseFile result;
   result.format = format;
-  if (format == PoseFormat::automatic) {
-    const std::string& l = lines[first];
-    result.format = l.find(',') != std::string::npos       ? PoseFormat::csv
-                    : split_whitespace(l).size() == 8 ? PoseFormat::tum
-                                                           : PoseFormat::xyzq;
-  }
-
   std::array<int, 7> column{};  // index of tx..qw in a row
   std::size_t expected_columns = 0;
-  std::size_t start = first;
-  if (result.format == PoseFormat::csv) {
-    const Location at{path, static_cast<int>(first + 1)};
-    const auto header = split_commas(trim(lines[first]));
-    std::map<std::string, int> index;
-    for (std::size_t k = 0; k < header.size(); ++k) index.emplace(header[k], static_cast<int>(k));
-    for (int c = 0; c < 7; ++c) {
-      const auto it = index.find(kColumns[c]);
-      if (it == index.end())
-        throw InputError(located(path, at.line,
-                                 std::string("csv header lacks column '") + kColumns[c] +
-                                     "' (needs tx,ty,tz,qx,qy,qz,qw)"));
-      column[c] = it->second;
+  bool have_layout = false;  // the first content line (csv: the header) has been seen
+  int line_no = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line_no == std::numeric_limits<int>::max())
+      throw InputError(located(path, 0, "more lines than a pose file may have"));
+    ++line_no;
+    if (!is_content(line)) continue;
+    const Location at{path, line_no};
+    const std::string t = trim(line);
+    if (!have_layout) {
+      have_layout = true;
+      if (format == PoseFormat::automatic)
+        result.format = t.find(',') != std::string::npos   ? PoseFormat::csv
+                        : split_whitespace(t).size() == 8 ? PoseFormat::tum
+                                                          : PoseFormat::xyzq;
+      if (result.format == PoseFormat::csv) {
+        const auto header = split_commas(t);
+        std::map<std::string, int> index;
+        for (std::size_t k = 0; k < header.size(); ++k) index.emplace(header[k], static_cast<int>(k));
+        for (int c = 0; c < 7; ++c) {
+          const auto it = index.find(kColumns[c]);
+          if (it == index.end())
+            throw InputError(located(path, at.line,
+                                     std::string("csv header lacks column '") + kColumns[c] +
+                                         "' (needs tx,ty,tz,qx,qy,qz,qw)"));
+          column[c] = it->second;
+        }
+        expected_columns = header.size();
+        continue;
+      }
+      const int offset = result.format == PoseFormat::tum ? 1 : 0;
+      for (int c = 0; c < 7; ++c) column[c] = c + offset;
+      expected_columns = result.format == PoseFormat::tum ? 8 : 7;
     }
-    expected_columns = header.size();
-    start = first + 1;
-  } else {
-    const int offset = result.format == PoseFormat::tum ? 1 : 0;
-    for (int c = 0; c < 7; ++c) column[c] = c + offset;
-    expected_columns = result.format == PoseFormat::tum ? 8 : 7;
-  }
-
-  for (std::size_t i = start; i < lines.size(); ++i) {
-    if (!is_content(lines[i])) continue;
-    const Location at{path, static_cast<int>(i + 1)};
-    const std::string t = trim(lines[i]);
     const auto fields = result.format == PoseFormat::csv ? split_commas(t) : split_whitespace(t);
     const bool count_ok = result.format == PoseFormat::xyzq ? fields.size() >= expected_columns
                                                             : fields.size() == expected_columns;
@@ -160,8 +162,23 @@ PoseFile read_pose_file(const std::string& path, PoseFormat format) {
     result.poses.push_back(make_pose(v, at));
     result.lines.push_back(at.line);
   }
+  if (in.bad()) throw InputError(located(path, 0, "read error"));
+  if (!have_layout) throw InputError(located(path, 0, "empty file: no poses"));
   if (result.poses.empty()) throw InputError(located(path, 0, "no poses (only a header)"));
   return result;
+}
+
+}  // namespace
+
+PoseFile read_pose_file(const std::string& path, PoseFormat format) {
+  check_input_file(path, "a pose file", kMaxPoseFileBytes);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(located(path, 0, "cannot open pose file (missing or unreadable)"));
+  return parse_pose_text(in, path, format);
+}
+
+PoseFile parse_pose_text(std::istream& in, const std::string& source, PoseFormat format) {
+  return read_with_memory_errors_as_input_errors(source, [&] { return parse_poses(in, source, format); });
 }
 
 }  // namespace jointscan

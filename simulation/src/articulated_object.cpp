@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "jointscan/errors.hpp"
+#include "jointscan/input_file.hpp"
 
 namespace jointscan::sim {
 
@@ -21,14 +22,33 @@ struct DescriptionError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Limits of what a description may hold (docs/robustness.md). Coordinates and lengths stay
+// below 1e150 in magnitude so that sums of their squares (distances, the ray caster's
+// quadratic terms) stay finite in double; this bounds representability, not the object's
+// scale, which is free (millimetres or metres).
+constexpr double kMaxMagnitude = 1e150;
+// Descriptions nest a few levels; a deeper document is rejected while it is parsed, before
+// anything recurses over it.
+constexpr int kMaxNesting = 64;
+constexpr std::uintmax_t kMaxDescriptionBytes = std::uintmax_t{16} << 20;
+
+void check_magnitude(double v, const std::string& key) {
+  if (!(std::abs(v) < kMaxMagnitude)) {
+    std::ostringstream os;
+    os << "'" << key << "' value " << v << " is " << (std::isfinite(v) ? "too large" : "not finite")
+       << " (magnitudes must stay below " << kMaxMagnitude << ")";
+    throw DescriptionError(os.str());
+  }
+}
+
 Eigen::Vector3d vec3(const json& j, const std::string& key) {
   if (!j.is_array() || j.size() != 3) throw DescriptionError("'" + key + "' must be an array of 3 numbers");
   Eigen::Vector3d v;
   for (int i = 0; i < 3; ++i) {
     if (!j[i].is_number()) throw DescriptionError("'" + key + "' must be an array of 3 numbers");
     v[i] = j[i].get<double>();
+    check_magnitude(v[i], key);
   }
-  if (!v.allFinite()) throw DescriptionError("'" + key + "' is not finite");
   return v;
 }
 
@@ -64,14 +84,19 @@ RigidPose parse_transform(const json& steps) {
       Eigen::Matrix4d M;
       for (int r = 0; r < 4; ++r) {
         if (!m[r].is_array() || m[r].size() != 4) throw DescriptionError("'matrix' must be 4x4");
-        for (int c = 0; c < 4; ++c) M(r, c) = number(m[r][c], "matrix");
+        for (int c = 0; c < 4; ++c) {
+          M(r, c) = number(m[r][c], "matrix");
+          check_magnitude(M(r, c), "matrix");
+        }
       }
       s.R = M.topLeftCorner<3, 3>();
       s.t = M.topRightCorner<3, 1>();
       if ((s.R * s.R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || s.R.determinant() < 0)
         throw DescriptionError("'matrix' is not a rigid transform (rotation part not orthonormal)");
     } else {
-      throw DescriptionError("unknown transform step " + step.dump() +
+      std::string shown = step.dump();
+      if (shown.size() > 80) shown = shown.substr(0, 77) + "...";
+      throw DescriptionError("unknown transform step " + shown +
                              " (expected rotate_deg, rotate_rad, translate or matrix)");
     }
     total = RigidPose{s.R * total.R, s.R * total.t + s.t};
@@ -112,7 +137,10 @@ std::pair<double, double> parse_range(const json& joint, JointType type) {
   const json& r = required(joint, key, "joint");
   if (!r.is_array() || r.size() != 2) throw DescriptionError(std::string("'") + key + "' must be [min, max]");
   const double scale = std::string(key) == "range_deg" ? kDeg : 1.0;
-  return {number(r[0], key) * scale, number(r[1], key) * scale};
+  const double lo = number(r[0], key), hi = number(r[1], key);
+  check_magnitude(lo, key);
+  check_magnitude(hi, key);
+  return {lo * scale, hi * scale};
 }
 
 }  // namespace
@@ -131,6 +159,10 @@ RigidPose moving_in_base(const Joint& joint, double value) {
 void validate_object(ArticulatedObject& object, const std::string& source) {
   if (object.base.empty()) throw InputError(located(source, 0, "the base part has no triangles"));
   if (object.moving.empty()) throw InputError(located(source, 0, "the moving part has no triangles"));
+  for (const TriangleMesh* part : {&object.base, &object.moving})
+    for (const Eigen::Vector3d& v : part->vertices)
+      if (!(v.cwiseAbs().maxCoeff() < kMaxMagnitude))
+        throw InputError(located(source, 0, "a mesh vertex coordinate is too large or not finite (magnitudes must stay below 1e150)"));
   Joint& j = object.joint;
   const double norm = j.axis.norm();
   if (!(norm > 1e-12) || !j.axis.allFinite()) throw InputError(located(source, 0, "the joint axis has zero length"));
@@ -165,17 +197,23 @@ void check_joint_value(const ArticulatedObject& object, double value) {
   }
 }
 
-ArticulatedObject load_object_description(const std::string& path, const std::string& mesh_dir) {
-  std::ifstream in(path);
-  if (!in) throw InputError(located(path, 0, "cannot open object description"));
+namespace {
+
+ArticulatedObject parse_description(const std::string& text, const std::string& path, const std::string& mesh_dir) {
   json doc;
   try {
-    doc = json::parse(in);
-  } catch (const json::parse_error& e) {
+    // The callback sees every value as it is parsed (the parser itself does not recurse).
+    doc = json::parse(text, [](int depth, json::parse_event_t, json&) {
+      if (depth >= kMaxNesting)  // depth counts from 0 at the top level
+        throw DescriptionError("nested deeper than " + std::to_string(kMaxNesting) + " levels");
+      return true;
+    });
+  } catch (const DescriptionError& e) {
+    throw InputError(located(path, 0, e.what()));
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     throw InputError(located(path, 0, std::string("malformed JSON: ") + e.what()));
   }
-  const std::filesystem::path dir =
-      mesh_dir.empty() ? std::filesystem::path(path).parent_path() : std::filesystem::path(mesh_dir);
+  const std::filesystem::path dir(mesh_dir);
   ArticulatedObject object;
   try {
     if (!doc.is_object()) throw DescriptionError("the description must be a JSON object");
@@ -196,6 +234,7 @@ ArticulatedObject load_object_description(const std::string& path, const std::st
     if (doc.contains("scan_range")) {
       json scan = doc["scan_range"];
       if (!scan.is_array() || scan.size() != 2) throw DescriptionError("'scan_range' must be [min, max]");
+      for (const json& value : scan) check_magnitude(number(value, "scan_range"), "scan_range");
       object.scan_min = joint_value_from_user(object.joint, number(scan[0], "scan_range"));
       object.scan_max = joint_value_from_user(object.joint, number(scan[1], "scan_range"));
     }
@@ -213,10 +252,30 @@ ArticulatedObject load_object_description(const std::string& path, const std::st
   return object;
 }
 
+}  // namespace
+
+ArticulatedObject load_object_description(const std::string& path, const std::string& mesh_dir) {
+  check_input_file(path, "an object description", kMaxDescriptionBytes);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(located(path, 0, "cannot open object description"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(located(path, 0, "read error"));
+  const std::filesystem::path dir =
+      mesh_dir.empty() ? std::filesystem::path(path).parent_path() : std::filesystem::path(mesh_dir);
+  return parse_object_description(text.str(), path, dir.string());
+}
+
+ArticulatedObject parse_object_description(const std::string& text, const std::string& source,
+                                           const std::string& mesh_dir) {
+  return read_with_memory_errors_as_input_errors(source, [&] { return parse_description(text, source, mesh_dir); });
+}
+
 ArticulatedObject load_object(const std::string& spec, const std::string& mesh_dir) {
   const std::string prefix = "builtin:";
   if (spec.rfind(prefix, 0) == 0) return builtin_object(spec.substr(prefix.size()));
   return load_object_description(spec, mesh_dir);
 }
+
 
 }  // namespace jointscan::sim

@@ -6,6 +6,7 @@
 //   csv:  a header line naming at least tx,ty,tz,qx,qy,qz,qw (other columns ignored).
 // Quaternions are normalised. A missing or empty file, a wrong column count, a non-numeric,
 // NaN or infinite entry, or a zero quaternion is an InputError "file:line: what".
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,12 @@ struct PoseFile {
   std::vector<int> lines;                // 1-based source line of each pose
 };
 
+// Only a regular file is read (not a directory, device or pipe), of at most 256 MiB.
 PoseFile read_pose_file(const std::string& path, PoseFormat format = PoseFormat::automatic);
+
+// The same for text from any stream; `source` names it in messages. Throws only InputError,
+// and keeps nothing but the poses read (docs/robustness.md).
+PoseFile parse_pose_text(std::istream& in, const std::string& source,
+                         PoseFormat format = PoseFormat::automatic);
 
 }  // namespace jointscan

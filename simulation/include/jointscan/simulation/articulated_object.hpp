@@ -48,7 +48,13 @@ std::vector<std::string> builtin_object_names();
 // Reads a JSON description (format in simulation/README.md). Relative mesh paths are taken
 // from `mesh_dir`, or from the description's own folder when `mesh_dir` is empty. Throws
 // InputError naming the file and the problem (malformed JSON, missing mesh, zero axis, ...).
+// Only a regular file of at most 16 MiB is read; limits in docs/robustness.md.
 ArticulatedObject load_object_description(const std::string& path, const std::string& mesh_dir = "");
+
+// The same for a description's text; `source` names it in messages, relative mesh paths are
+// taken from `mesh_dir`. Throws only InputError.
+ArticulatedObject parse_object_description(const std::string& text, const std::string& source,
+                                           const std::string& mesh_dir);
 
 // Checks the invariants every object must satisfy (non-empty parts, unit axis, ordered range);
 // throws InputError naming `source` otherwise. Normalizes the axis.
