@@ -12,6 +12,7 @@ endif()
 
 option(JOINTSCAN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(JOINTSCAN_BUILD_BENCHMARKS "Build the benchmarks in apps/" ON)
+option(JOINTSCAN_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only; docs/robustness.md)" OFF)
 
 # Where tests look for the shared real data (they skip when it is absent).
 set(JOINTSCAN_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real data for tests")
@@ -39,4 +40,11 @@ add_subdirectory(apps)
 if(JOINTSCAN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(JOINTSCAN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "JOINTSCAN_FUZZ needs clang (configure with CC=clang CXX=clang++)")
+  endif()
+  add_subdirectory(tests/fuzz)
 endif()

@@ -7,6 +7,7 @@ packages=(
   libeigen3-dev libceres-dev libflann-dev libpcl-dev libopenmesh-dev
   nlohmann-json3-dev
   libgtest-dev googletest libbenchmark-dev
+  clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do
