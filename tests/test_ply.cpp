@@ -349,6 +349,12 @@ TEST(Ply, HostileHeadersAreInputErrors) {
       {"duplicate_property", "ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\n"
                              "property double x\nproperty double y\nproperty double z\nend_header\n1 2 3 4\n",
        "property 'x' appears twice"},
+      // Checked through a set: 200000 properties are read at once (were compared pairwise).
+      {"many_properties", [] {
+         std::string text = "ply\nformat ascii 1.0\nelement vertex 1\n";
+         for (int k = 0; k < 200000; ++k) text += "property float p" + std::to_string(k) + "\n";
+         return text + "property float p7\nend_header\n";
+       }(), "property 'p7' appears twice"},
       {"too_many_vertices", "ply\nformat binary_little_endian 1.0\nelement vertex 2147483648\n" + xyz + "end_header\n",
        "32-bit indices"},
   };

@@ -113,6 +113,8 @@ TEST(PoseIo, EachMalformedInputClassNamesFileAndLine) {
       {"csv_empty_field.csv", "tx,ty,tz,qx,qy,qz,qw\n1,,3,0,0,0,1\n", ":2: ", "not a number"},
       {"header_only.csv", "tx,ty,tz,qx,qy,qz,qw\n", ": ", "no poses"},
       {"overflow.txt", "1 2 3 0 0 0 1e400\n", ":1: ", "out of range"},
+      // Splitting a megabyte of fields would allocate 16 bytes and more per byte.
+      {"long_line.txt", "1 2 3 0 0 0 1\n1 2 3 0 0 0 1" + std::string(70000, ' ') + "\n", ":2: ", "line longer than 65536"},
   };
   for (const auto& c : cases) {
     const std::string path = write(dir, c.name, c.text);

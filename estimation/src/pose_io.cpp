@@ -84,6 +84,8 @@ const char* const kColumns[7] = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
 // A pose line takes some 30 to 100 bytes: 256 MiB is millions of poses, and keeps what a
 // file can make us allocate bounded (docs/robustness.md).
 constexpr std::uintmax_t kMaxPoseFileBytes = std::uintmax_t{256} << 20;
+// Longer lines are not poses; the cap keeps splitting one into fields bounded.
+constexpr std::size_t kMaxPoseLineBytes = 65536;
 
 }  // namespace
 
@@ -119,8 +121,11 @@ PoseFile parse_poses(std::istream& in, const std::string& path, PoseFormat forma
     if (line_no == std::numeric_limits<int>::max())
       throw InputError(located(path, 0, "more lines than a pose file may have"));
     ++line_no;
-    if (!is_content(line)) continue;
     const Location at{path, line_no};
+    if (line.size() > kMaxPoseLineBytes)
+      throw InputError(located(path, at.line, "line longer than " + std::to_string(kMaxPoseLineBytes) +
+                                                  " characters: not a pose"));
+    if (!is_content(line)) continue;
     const std::string t = trim(line);
     if (!have_layout) {
       have_layout = true;

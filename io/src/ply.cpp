@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <string_view>
 #include <system_error>
@@ -100,6 +101,7 @@ Header parse_header(const std::string& path, std::string_view buf) {
   if (buf.compare(0, 4, "ply\n") != 0 && buf.compare(0, 5, "ply\r\n") != 0)
     fail(0, "not a PLY file (it does not start with the line 'ply')");
   Header h;
+  std::set<std::string> property_names;  // of the current element (a set: headers may be long)
   bool have_format = false;
   std::size_t pos = 0;
   int line_no = 0;
@@ -146,6 +148,7 @@ Header parse_header(const std::string& path, std::string_view buf) {
       if (e.name == "vertex" && count > std::numeric_limits<std::int32_t>::max())
         fail(line_no, "more vertices (" + std::to_string(count) + ") than 32-bit indices can address");
       h.elements.push_back(e);
+      property_names.clear();
     } else if (word == "property") {
       if (h.elements.empty()) fail(line_no, "property before any element");
       Property p;
@@ -166,7 +169,7 @@ Header parse_header(const std::string& path, std::string_view buf) {
       }
       if (p.name.empty()) fail(line_no, "property without a name");
       Element& e = h.elements.back();
-      if (std::any_of(e.props.begin(), e.props.end(), [&](const Property& q) { return q.name == p.name; }))
+      if (!property_names.insert(p.name).second)
         fail(line_no, "property '" + p.name + "' appears twice in element '" + e.name + "'");
       if (e.name == "vertex") {
         p.slot = vertex_slot(p.name);
