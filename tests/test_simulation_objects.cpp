@@ -287,13 +287,15 @@ TEST(ScanSession, FloorAndWallsAreSeenAndLabelledAsBackground) {
   const ScanSession session = simulate_session(o, setup, plan, true, false);
   const ObjectExtent extent = swept_extent(o, plan.joint_values);
   // The room as built: floor at the cabinet's lowest point (z = 0), walls 1.5 radii from the
-  // centre, behind it (across the horizontal view direction) and on the sensor's right.
+  // centre behind it (across the horizontal view direction) and on the sensor's right, that one
+  // beyond where the hand-held sensor goes (1.1 x distance x sin(handheld angle) farther).
   Vector3d towards_sensor = o.view_direction;
   towards_sensor.z() = 0.0;
   towards_sensor.normalize();
   const Vector3d right = Vector3d::UnitZ().cross(towards_sensor);
   const double back_offset = towards_sensor.dot(extent.center) - 1.5 * extent.radius;
-  const double right_offset = right.dot(extent.center) + 1.5 * extent.radius;
+  const double right_offset = right.dot(extent.center) + 1.5 * extent.radius +
+                              1.1 * setup.distance * std::sin(plan.handheld_deg * M_PI / 180.0);
   for (std::size_t i = 0; i < session.scans.size(); ++i) {
     const SimulatedScan& scan = session.scans[i];
     std::size_t floor_points = 0, wall_points = 0, object_points = 0;
@@ -337,6 +339,35 @@ TEST(ScanSession, SensorFiguresFollowTheObjectsUnits) {
   unknown.units = "furlong";
   EXPECT_THROW(default_sensor_setup(unknown, plan, PinholeCamera(), 0.0, SensorKind::tof), UsageError);
   EXPECT_NO_THROW(default_sensor_setup(unknown, plan, PinholeCamera(), 0.0, SensorKind::laser));
+}
+
+// Description text parsed in memory: nesting up to the limit (64) is accepted in keys the
+// reader ignores, deeper is rejected while parsing; coordinates too large for squared
+// distances are rejected naming the field.
+TEST(ObjectDescription, NestingAndMagnitudeLimits) {
+  auto description = [](int depth, const std::string& axis) {
+    return R"({"extra": )" + std::string(depth, '[') + std::string(depth, ']') +
+           R"(, "base": {"meshes": [{"box": {"min": [0,0,0], "max": [1,1,1]}}]},
+              "moving": {"meshes": [{"box": {"min": [0,0,1], "max": [1,1,2]}}]},
+              "joint": {"type": "revolute", "axis": )" + axis + R"(, "range_deg": [0, 90]}})";
+  };
+  auto error = [](const std::string& text) -> std::string {
+    try {
+      parse_object_description(text, "desc.json", "");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const ArticulatedObject o = parse_object_description(description(63, "[0, 0, 3]"), "desc.json", "");
+  EXPECT_EQ(o.joint.axis, Vector3d::UnitZ());
+  EXPECT_EQ(o.name, "desc");
+  EXPECT_NE(error(description(64, "[0, 0, 3]")).find("desc.json: nested deeper than 64 levels"), std::string::npos)
+      << error(description(64, "[0, 0, 3]"));
+  EXPECT_NE(error(description(1, "[0, 0, 1e200]")).find("desc.json: 'axis' value 1e+200 is too large"), std::string::npos)
+      << error(description(1, "[0, 0, 1e200]"));
+  EXPECT_NE(error(description(1, "[0, 0, 1e400]")).find("desc.json: malformed JSON"), std::string::npos)
+      << error(description(1, "[0, 0, 1e400]"));
 }
 
 }  // namespace
