@@ -7,6 +7,7 @@ add_executable(jointscan
   cmd_simulate.cpp
   cmd_process.cpp
   cmd_register.cpp
+  cmd_export.cpp
 )
 target_compile_definitions(jointscan PRIVATE JOINTSCAN_VERSION="${PROJECT_VERSION}")
 target_link_libraries(jointscan PRIVATE jointscan_estimation jointscan_io nlohmann_json::nlohmann_json)

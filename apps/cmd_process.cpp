@@ -21,11 +21,16 @@ int run_process(int argc, char** argv) {
   args.positional("SCAN_DIR", "folder of *.ply range scans", &options.scan_dir);
   args.option("-o", "OUT_DIR",
               "output folder (required): report.json, part_base.ply, part_moving.ply, axis.ply,\n"
-              "overlay.ply, labels/<scan>.ply, poses.csv; replaced whole at the end",
+              "overlay.ply, labels/<scan>.ply, poses.csv, model.urdf, model.xml (robot models,\n"
+              "with part_base.stl, part_moving.stl); replaced whole at the end",
               &options.out_dir);
   args.option("--reference", "FILE", "the reference scan (a file name in SCAN_DIR; default: the first)",
               &options.reference);
   args.option("--threads", "N", "worker threads (default 2)", &options.threads);
+  args.option("--units", "U",
+              "length unit of the scans: m (default), cm or mm; the robot models (model.urdf,\n"
+              "model.xml) are written in metres from it",
+              &options.units);
   args.flag("--quiet", "no progress lines on stderr (warnings are still printed)", &options.quiet);
   args.epilog(
       "Exit status: 0 a joint was found; 1 no joint (no second part or no joint motion: the\n"
@@ -35,6 +40,7 @@ int run_process(int argc, char** argv) {
   if (!args.parse(argc, argv)) return 0;
   if (options.out_dir.empty()) throw UsageError("-o OUT_DIR is required");
   if (options.threads < 1) throw UsageError("--threads: must be at least 1");
+  if (!pipeline::metres_per_unit(options.units)) throw UsageError("--units: '" + options.units + "' is not m, cm or mm");
   options.version = JOINTSCAN_VERSION;
   const pipeline::ProcessOutcome outcome = pipeline::process_scan_folder(options);
   if (!outcome.no_joint_reason.empty()) throw NoResultError(outcome.no_joint_reason);

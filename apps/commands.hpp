@@ -10,5 +10,6 @@ int run_montecarlo(int argc, char** argv);
 int run_simulate(int argc, char** argv);
 int run_process(int argc, char** argv);
 int run_register(int argc, char** argv);
+int run_export(int argc, char** argv);
 
 }  // namespace jointscan::apps

@@ -22,6 +22,7 @@ constexpr Command kCommands[] = {
     {"simulate", jointscan::apps::run_simulate, "synthetic range scans of an articulated object with ground truth"},
     {"register", jointscan::apps::run_register, "rigid alignment of two scans (robust ICP, optional global alignment)"},
     {"process", jointscan::apps::run_process, "a folder of range scans -> joint, part meshes, axis overlay"},
+    {"export", jointscan::apps::run_export, "robot models (URDF, MJCF) of a process output folder"},
 };
 
 void print_usage(std::ostream& os) {

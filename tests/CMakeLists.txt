@@ -34,3 +34,21 @@ jointscan_test(test_registration SOURCES test_registration.cpp LIBS jointscan_re
 jointscan_test(test_cli_register SOURCES test_cli_register.cpp LIBS jointscan_io jointscan_estimation nlohmann_json::nlohmann_json)
 jointscan_test(test_ml SOURCES test_ml.cpp LIBS jointscan_estimation)
 jointscan_test(test_joint_types SOURCES test_joint_types.cpp LIBS jointscan_estimation)
+
+# The robot models checked by the formats' own libraries (urdfdom, MuJoCo), when installed
+# (scripts/setup-deps.sh installs them).
+find_package(urdfdom QUIET)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+find_library(MUJOCO_LIBRARY mujoco)
+if(urdfdom_FOUND AND MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
+  jointscan_test(test_robot_models SOURCES test_robot_models.cpp
+    LIBS jointscan_io nlohmann_json::nlohmann_json ${urdfdom_LIBRARIES} ${MUJOCO_LIBRARY})
+  target_include_directories(test_robot_models SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${MUJOCO_INCLUDE_DIR})
+else()
+  message(STATUS "urdfdom or MuJoCo not found: test_robot_models not built (scripts/setup-deps.sh)")
+endif()
+
+# report.html in headless Chromium (skips when /usr/bin/chromium is absent); PNG screenshots
+# read with libpng.
+find_package(PNG REQUIRED)
+jointscan_test(test_report_html SOURCES test_report_html.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)

@@ -9,6 +9,7 @@
 #include "jointscan/errors.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/pipeline/mesh.hpp"
+#include "jointscan/pipeline/model_export.hpp"
 #include "jointscan/pipeline/output_folder.hpp"
 #include "jointscan/pipeline/report.hpp"
 #include "test_helpers.hpp"
@@ -111,6 +112,94 @@ TEST(Report, RigidJointHasNullAxisKeys) {
   EXPECT_TRUE(j["joint"]["point"].is_null());
   EXPECT_TRUE(j["parts"].contains("base"));
   EXPECT_TRUE(j["parts"].contains("moving"));
+}
+
+TEST(Report, ReadBackIsWhatWasWrittenAndOtherVersionsAreRefused) {
+  Report report;
+  report.version = "1.2.3";
+  report.units = "mm";
+  report.folder = "scans";
+  report.reference = "a.ply";
+  report.scans = {"a.ply", "b.ply"};
+  report.joint.type = "revolute";
+  report.joint.has_axis = true;
+  report.joint.axis = report.joint.axis_base = report.joint.axis_moving = Eigen::Vector3d(0, 0.6, 0.8);
+  report.joint.point = report.joint.center_base = report.joint.center_moving = Eigen::Vector3d(1, 2, 3);
+  report.joint.angle_range_deg = 30;
+  for (const char* file : {"a.ply", "b.ply"}) {
+    ScanReport s;
+    s.file = file;
+    s.joint_angle_deg = report.scan_reports.empty() ? 0 : 30;
+    s.pose_moving.linear() = Eigen::AngleAxisd(s.joint_angle_deg * M_PI / 180, report.joint.axis).toRotationMatrix();
+    s.pose_moving.translation() = Eigen::Vector3d(0.5, 0, 0);
+    s.points = 10;
+    s.points_base = 6;
+    s.points_moving = 4;
+    s.rms_base = 0.1;
+    s.noise_sigma = 0.2;
+    s.joint_displacement = 0.25;
+    report.scan_reports.push_back(s);
+  }
+  report.warnings = {"w"};
+  test::TempDir dir("report_read");
+  const std::string path = dir.file("report.json");
+  std::ofstream(path) << report_json(report);
+  const Report back = read_report(path, "1.2.3");
+  EXPECT_EQ(back.units, "mm");
+  EXPECT_EQ(back.scans, report.scans);
+  EXPECT_EQ(back.joint.type, "revolute");
+  EXPECT_TRUE(back.joint.point.isApprox(report.joint.point));
+  ASSERT_EQ(back.scan_reports.size(), 2u);
+  EXPECT_TRUE(back.scan_reports[1].pose_moving.isApprox(report.scan_reports[1].pose_moving));
+  EXPECT_EQ(back.scan_reports[1].joint_angle_deg, 30);
+  EXPECT_EQ(back.scan_reports[1].noise_sigma, 0.2);
+  EXPECT_EQ(back.scan_reports[1].joint_displacement, 0.25);
+  EXPECT_EQ(back.warnings, report.warnings);
+  try {
+    read_report(path, "9.9.9");
+    ADD_FAILURE() << "another version read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  auto j = nlohmann::json::parse(report_json(report));
+  j["scans"][1]["pose_base"][0][0] = 2.0;  // not a rotation
+  std::ofstream(path) << j.dump();
+  EXPECT_THROW(read_report(path, "1.2.3"), InputError);
+}
+
+// The closed surface of the axis-aligned box [0,a] x [0,b] x [0,c] (outward triangles).
+PointCloud box_mesh(double a, double b, double c) {
+  PointCloud m;
+  for (int k = 0; k < 8; ++k) m.points.emplace_back(k & 1 ? a : 0, k & 2 ? b : 0, k & 4 ? c : 0);
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    m.faces.emplace_back(q[0], q[1], q[2]);
+    m.faces.emplace_back(q[0], q[2], q[3]);
+  }
+  return m;
+}
+
+// A solid box: volume abc, centroid at its centre, inertia per unit density V (b^2 + c^2) / 12
+// etc.; open (a face removed), the convex hull gives the same box.
+TEST(MassProperties, BoxClosedAndOpenMatchTheAnalyticSolid) {
+  const double a = 2, b = 3, c = 5, V = a * b * c;
+  const Eigen::Vector3d analytic_diagonal(V * (b * b + c * c) / 12, V * (a * a + c * c) / 12, V * (a * a + b * b) / 12);
+  PointCloud box = box_mesh(a, b, c);
+  const MassProperties closed = mass_properties(box);
+  EXPECT_TRUE(closed.closed_mesh);
+  EXPECT_NEAR(closed.volume, V, 1e-9);
+  EXPECT_TRUE(closed.centroid.isApprox(Eigen::Vector3d(a / 2, b / 2, c / 2), 1e-12));
+  EXPECT_TRUE(closed.inertia.isApprox(Eigen::Matrix3d(analytic_diagonal.asDiagonal()), 1e-9)) << closed.inertia;
+  box.faces.pop_back();
+  box.faces.pop_back();
+  const MassProperties hull = mass_properties(box);
+  EXPECT_FALSE(hull.closed_mesh);
+  EXPECT_NEAR(hull.volume, V, 1e-9);
+  EXPECT_TRUE(hull.inertia.isApprox(closed.inertia, 1e-9));
+  PointCloud flat;  // a square: no volume
+  flat.points = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  flat.faces = {{0, 1, 2}, {0, 2, 3}};
+  EXPECT_THROW(mass_properties(flat), InputError);
 }
 
 TEST(StagedFolder, NothingLeftUnlessCommittedAndReplacesWhole) {

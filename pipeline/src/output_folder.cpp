@@ -7,7 +7,9 @@
 #include "jointscan/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
 #include "jointscan/io/ply.hpp"
+#include "jointscan/pipeline/html_report.hpp"
 #include "jointscan/pipeline/mesh.hpp"
+#include "jointscan/pipeline/model_export.hpp"
 
 namespace jointscan::pipeline {
 
@@ -80,6 +82,11 @@ void write_process_outputs(const StagedFolder& folder, const ProcessOutputs& out
   write_mesh(folder.file("overlay.ply"), overlay);
   for (const auto& [name, cloud] : outputs.labelled_scans)
     write_ply(folder.file("labels/" + name), cloud);
+  write_models(report, outputs.base_mesh, outputs.moving_mesh, {},
+               {folder.file(""), folder.file("model.urdf"), folder.file("model.xml")});
+  write_file_atomically(folder.file("report.html"), [&](std::ostream& out) {
+    out << report_html(report, outputs.base_mesh, outputs.moving_mesh, outputs.labelled_scans);
+  });
 }
 
 }  // namespace jointscan::pipeline

@@ -266,6 +266,7 @@ struct Analysis {
   std::vector<int> order;   // the scans in the estimate's (and the report's) order, the reference first
   JointEstimate joint;
   std::vector<double> angle_deg;  // per scan
+  std::vector<double> displacement;  // per scan, along the axis
   std::vector<double> rms_base, rms_moving;  // per scan, each part's fit (part_fit_rms) when the joint stands
   std::string no_joint;     // why there is no joint, or ""
   bool chain_failed = false;      // no_joint is a failed tracking, which a chain from another root may avoid
@@ -348,6 +349,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   JointEstimate& joint = a.joint;
   std::vector<double>& angle_deg = a.angle_deg;
   angle_deg.assign(n, 0.0);
+  a.displacement.assign(n, 0.0);
   if (no_joint.empty()) {
     auto estimate = [&] {
       std::vector<RigidPose> poses;
@@ -423,7 +425,10 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     if (constrained && joint.type == constrained_type && joint.has_axis)
       prefer_constrained_joint(*constrained, explained, order, moving_part.centroid, free_move, noise, &joint,
                                &a.warnings);
-    for (std::size_t k = 0; k < order.size(); ++k) angle_deg[order[k]] = joint.angles_deg[k];
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      angle_deg[order[k]] = joint.angles_deg[k];
+      a.displacement[order[k]] = joint.displacements[k];
+    }
     const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
     no_joint = rejection.reason;
     a.chain_failed = rejection.tracking_failed;
@@ -477,6 +482,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   Report report;
   report.version = opt.version;
   report.folder = opt.scan_dir;
+  report.units = opt.units;
   report.warnings = folder.warnings;
   std::vector<Scan> all_scans(folder.files.size());
   for (std::size_t i = 0; i < all_scans.size(); ++i) {
@@ -589,6 +595,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     ScanReport s;
     s.file = scans[i].file;
     s.joint_angle_deg = angle_deg[i];
+    s.joint_displacement = chosen.displacement[i];
+    s.noise_sigma = scans[i].noise;
     s.pose_base = T_ref_from_base[i].inverse();
     s.pose_moving = T_ref_from_moving[i].inverse();
     s.points = labels[i].size();

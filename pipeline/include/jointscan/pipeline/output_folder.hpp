@@ -36,7 +36,9 @@ struct ProcessOutputs {
 };
 
 // Writes every file of SPEC.md into `folder`: report.json, part_base.ply, part_moving.ply,
-// axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv.
+// axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv; and the robot
+// models (model.urdf, model.xml, part_base.stl, part_moving.stl: model_export.hpp) and
+// report.html (html_report.hpp).
 void write_process_outputs(const StagedFolder& folder, const ProcessOutputs& outputs);
 
 }  // namespace jointscan::pipeline

@@ -44,6 +44,7 @@ struct ProcessOptions {
   int threads = 2;
   bool quiet = false;     // no progress lines (warnings are still printed)
   std::string version;    // jointscan_version of report.json
+  std::string units = "m";  // length unit of the scans: m, cm or mm (report.json's units)
 };
 
 struct ProcessOutcome {

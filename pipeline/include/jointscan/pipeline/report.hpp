@@ -1,5 +1,6 @@
 #pragma once
-// The results of `jointscan process` and their files: report.json (schema of SPEC.md) and
+// The results of `jointscan process` and their files: report.json (schema of
+// docs/file-formats.md; written by process, read back by export and the HTML report) and
 // poses.csv (the moving part seen from the base, readable by `jointscan estimate`).
 #include <Eigen/Geometry>
 #include <cstddef>
@@ -33,11 +34,14 @@ struct ScanReport {
   Eigen::Isometry3d pose_moving = Eigen::Isometry3d::Identity();  // moving model -> this scan
   std::size_t points = 0, points_base = 0, points_moving = 0;
   double rms_base = 0.0, rms_moving = 0.0;
+  double noise_sigma = 0.0;         // the sensor noise estimated from this scan, input units
+  double joint_displacement = 0.0;  // along the axis, relative to the reference, input units
 };
 
 struct Report {
   std::string version;
   std::string folder;
+  std::string units = "m";         // length unit of the scans (lengths in the report are in it)
   std::string reference;           // file name of the reference scan
   std::vector<std::string> scans;  // file names of the scans used, in processing order
   JointReport joint;
@@ -48,6 +52,14 @@ struct Report {
 
 // report.json as text (every key of the schema; rigid joints have null axis keys).
 std::string report_json(const Report& report);
+
+// report.json read back: every key of report_json with its type and size checked, and the
+// jointscan_version equal to `expected_version` (another version's schema may differ). Throws
+// InputError naming `path` and the first problem.
+Report read_report(const std::string& path, const std::string& expected_version);
+
+// Metres per unit of a length unit name: "m", "cm" or "mm"; nullopt for any other name.
+std::optional<double> metres_per_unit(const std::string& units);
 
 // poses.csv: header file,tx,ty,tz,qx,qy,qz,qw, one row per scan, the pose of the moving
 // part seen from the base part, T_base_from_moving = pose_base^-1 * pose_moving.
