@@ -65,6 +65,12 @@ int run_export(int argc, char** argv) {
     urdf = (dir / "model.urdf").string();
     mjcf = (dir / "model.xml").string();
   }
+  for (const std::string& f : {urdf, mjcf}) {  // before anything is written
+    if (f.empty()) continue;
+    const fs::path parent = fs::absolute(f).parent_path();
+    if (!fs::is_directory(parent, ec))
+      throw InputError(located(f, 0, "its folder " + parent.string() + " does not exist"));
+  }
   pipeline::write_models(report, base_mesh, moving_mesh, options, {out_dir, urdf, mjcf});
   for (const std::string& f : {urdf, mjcf})
     if (!f.empty()) std::cout << f << "\n";

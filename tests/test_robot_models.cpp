@@ -240,6 +240,14 @@ TEST_P(RobotModels, UrdfParsesAndMjcfPutsTheMovingPartWhereTheReportDoes) {
               1e-6 * before->getLink("moving")->inertial->mass);
   expect_model_poses(mjcf_pose_check(set.out, truth, Eigen::Vector3d(com_before.x, com_before.y, com_before.z)),
                      report);
+
+  // A model file in a folder that does not exist: exit 2 before anything is written.
+  const auto stl_time = fs::last_write_time(set.out / "part_base.stl");
+  const auto bad = run_jointscan("export \"" + set.out.string() + "\" --urdf \"" +
+                                 (set.dir->path() / "missing" / "m.urdf").string() + "\"");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("does not exist"), std::string::npos) << bad.err;
+  EXPECT_EQ(fs::last_write_time(set.out / "part_base.stl"), stl_time);
 }
 
 INSTANTIATE_TEST_SUITE_P(Testdata, RobotModels,

@@ -1,5 +1,8 @@
 #include "jointscan/pipeline/progress.hpp"
 
+#include <unistd.h>
+
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 
@@ -12,7 +15,8 @@ std::mutex& stderr_mutex() {
 }
 }  // namespace
 
-Progress::Progress(bool quiet) : quiet_(quiet), start_(std::chrono::steady_clock::now()) {}
+Progress::Progress(bool quiet)
+    : quiet_(quiet), terminal_(::isatty(::fileno(stderr)) != 0), start_(std::chrono::steady_clock::now()) {}
 
 double Progress::elapsed_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -25,7 +29,22 @@ void Progress::report(const std::string& stage, const std::string& message) cons
 }
 
 void Progress::scan(const std::string& stage, int i, int n, const std::string& file) const {
-  report(stage, "scan " + std::to_string(i + 1) + " of " + std::to_string(n) + " (" + file + ")");
+  std::string eta;
+  if (terminal_ && !quiet_) {
+    std::lock_guard<std::mutex> lock(stderr_mutex());
+    const auto now = std::chrono::steady_clock::now();
+    if (stage != eta_stage_ || eta_started_ >= n) {  // a new stage, or the same one again
+      eta_stage_ = stage;
+      eta_start_ = now;
+      eta_started_ = 0;
+    }
+    if (eta_started_ > 0) {
+      const double per_scan = std::chrono::duration<double>(now - eta_start_).count() / eta_started_;
+      eta = ", ETA " + std::to_string(static_cast<int>(std::ceil(per_scan * (n - eta_started_)))) + " s";
+    }
+    ++eta_started_;
+  }
+  report(stage, "scan " + std::to_string(i + 1) + " of " + std::to_string(n) + " (" + file + ")" + eta);
 }
 
 void Progress::warn(const std::string& message) const {
