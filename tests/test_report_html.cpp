@@ -20,7 +20,7 @@ using jointscan::test::run_jointscan;
 using jointscan::test::TempDir;
 
 constexpr const char* kChromium = "/usr/bin/chromium";
-constexpr int kWidth = 1000, kHeight = 700, kPanelWidth = 430;  // the template's side panel
+constexpr int kWidth = 1100, kHeight = 700, kPanelWidth = 500;  // the template's side panel
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
