@@ -39,3 +39,21 @@ jointscan_test(test_joint_types SOURCES test_joint_types.cpp LIBS jointscan_esti
 jointscan_test(test_gradients SOURCES test_gradients.cpp LIBS jointscan_pipeline)
 target_include_directories(test_gradients PRIVATE
   ${CMAKE_SOURCE_DIR}/estimation/src ${CMAKE_SOURCE_DIR}/registration/src ${CMAKE_SOURCE_DIR}/pipeline/src)
+
+# The robot models checked by the formats' own libraries (urdfdom, MuJoCo), when installed
+# (scripts/setup-deps.sh installs them).
+find_package(urdfdom QUIET)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+find_library(MUJOCO_LIBRARY mujoco)
+if(urdfdom_FOUND AND MUJOCO_INCLUDE_DIR AND MUJOCO_LIBRARY)
+  jointscan_test(test_robot_models SOURCES test_robot_models.cpp
+    LIBS jointscan_io nlohmann_json::nlohmann_json ${urdfdom_LIBRARIES} ${MUJOCO_LIBRARY})
+  target_include_directories(test_robot_models SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${MUJOCO_INCLUDE_DIR})
+else()
+  message(STATUS "urdfdom or MuJoCo not found: test_robot_models not built (scripts/setup-deps.sh)")
+endif()
+
+# report.html in headless Chromium (skips when /usr/bin/chromium is absent); PNG screenshots
+# read with libpng.
+find_package(PNG REQUIRED)
+jointscan_test(test_report_html SOURCES test_report_html.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)

@@ -52,8 +52,10 @@ struct ProcessOutputs {
   std::vector<std::pair<std::string, PointCloud>> labelled_scans;  // file name, labels+colors
 };
 
-// Writes every output file (docs/file-formats.md#the-output-folder) into `folder`: report.json,
-// part_base.ply, part_moving.ply, axis.ply (only with an axis), overlay.ply, labels/<scan>.ply, poses.csv.
+// Writes every output file into `folder` (docs/file-formats.md#the-output-folder): report.json,
+// part_base.ply, part_moving.ply, axis.ply (only with an axis), overlay.ply,
+// labels/<scan>.ply, poses.csv; and the robot models (model.urdf, model.xml, part_base.stl,
+// part_moving.stl: model_export.hpp) and report.html (html_report.hpp).
 void write_process_outputs(const StagedFolder& folder, const ProcessOutputs& outputs);
 
 }  // namespace jointscan::pipeline
