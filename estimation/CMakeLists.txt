@@ -10,6 +10,7 @@ add_library(jointscan_estimation
   src/crlb.cpp
   src/model_selection.cpp
   src/joint_simulation.cpp
+  src/two_pose_joint.cpp
 )
 target_include_directories(jointscan_estimation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(jointscan_estimation PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE Threads::Threads)

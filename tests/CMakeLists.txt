@@ -34,3 +34,4 @@ jointscan_test(test_registration SOURCES test_registration.cpp LIBS jointscan_re
 jointscan_test(test_cli_register SOURCES test_cli_register.cpp LIBS jointscan_io jointscan_estimation nlohmann_json::nlohmann_json)
 jointscan_test(test_ml SOURCES test_ml.cpp LIBS jointscan_estimation)
 jointscan_test(test_joint_types SOURCES test_joint_types.cpp LIBS jointscan_estimation)
+jointscan_test(test_two_pose_joint SOURCES test_two_pose_joint.cpp LIBS jointscan_estimation)

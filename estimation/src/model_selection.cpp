@@ -21,6 +21,13 @@ bool joint_type_contains(JointType outer, JointType inner) {
   }
 }
 
+double chi2_quantile_3sigma(int dof) {
+  // Wilson-Hilferty: chi^2_k / k ~ (1 - a + z sqrt(a))^3, a = 2 / (9 k), at the normal quantile z.
+  constexpr double z = 2.782;  // standard normal 99.73% quantile
+  const double a = 2.0 / (9.0 * dof);
+  return dof * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
 namespace {
 
 // chi^2 tolerance of the solves whose fits are only scored (model_selection.hpp).
@@ -41,14 +48,6 @@ void parallel_for(int count, int threads, const std::function<void(int)>& job) {
   for (int t = 1; t < n; ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
-}
-
-// The 99.73% (one-sided 3-sigma) quantile of chi^2 with `dof` degrees of freedom, by the
-// Wilson-Hilferty cube-root approximation (9.1 for 1 dof against 9.0 exact).
-double chi2_quantile_3sigma(int dof) {
-  constexpr double z = 2.782;  // standard normal 99.73% quantile
-  const double a = 2.0 / (9.0 * dof);
-  return dof * std::pow(1.0 - a + z * std::sqrt(a), 3);
 }
 
 // misfit(S) / L of model_selection.hpp for every candidate, on the inliers of `reference`.

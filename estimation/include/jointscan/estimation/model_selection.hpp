@@ -96,6 +96,10 @@ struct JointSelectionOptions {
   int threads = 0;
 };
 
+// The 99.73% (one-sided 3-sigma) quantile of chi^2 with `dof` degrees of freedom, by the
+// Wilson-Hilferty cube-root approximation (9.1 for 1 dof against 9.0 exact).
+double chi2_quantile_3sigma(int dof);
+
 // Fraction of the motion's size below which a simpler type's misfit is negligible (above).
 inline constexpr double kNegligibleMisfit = 0.05;
 
