@@ -39,6 +39,7 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   # How often the pipeline meets issue 6's figures over seeds of the testdata simulations.
   add_executable(bench_process_accuracy bench_process_accuracy.cpp)
   target_link_libraries(bench_process_accuracy PRIVATE jointscan_simulation)
-  target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>"
+    JOINTSCAN_SHARED_DATA_DIR="${JOINTSCAN_SHARED_DATA_DIR}" JOINTSCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(bench_process_accuracy jointscan)
 endif()

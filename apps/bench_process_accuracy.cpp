@@ -4,7 +4,14 @@
 // set and the share that meets. testdata/ holds seed 1 only, and one set cannot tell a method
 // that holds from one that happens to land in the right basin there.
 //
-// usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]
+// With --two-scans, the two-scan sets instead: each object at two joint values (pliers 0 and 30
+// deg, its scan range; cabinet 0 and 60; the dishwasher of tests/data/dishwasher.json, when
+// ../shared/data holds its mesh, 0 and -60), scored with the two-scan figures (type right, axis
+// within 1 deg and its position within 1% of the object's diagonal).
+// Every set also reports the coverage of the reported 1-sigma: how often the axis direction
+// error and the position error lie within the report's joint.uncertainty.
+//
+// usage: bench_process_accuracy [--seeds N] [--object NAME|all] [--two-scans] [--threads N] [--keep]
 // (--keep leaves the simulated sets and outputs in the temporary folder it prints), or
 //        bench_process_accuracy --score SCAN_DIR OUT_DIR   to score one existing output.
 #include <unistd.h>
@@ -34,6 +41,21 @@ const std::vector<SimulatedSet> kSets = {
                 "--width 240 --height 180"},
 };
 
+const std::string kDishwasherMesh = std::string(JOINTSCAN_SHARED_DATA_DIR) + "/cad/dishwasher/ktc_dishwasher.stl";
+const std::vector<SimulatedSet> kTwoScanSets = {
+    {"pliers", "--object builtin:pliers --angles 0,30 --reposition --reposition-deg 15 --width 400 --height 300"},
+    {"cabinet", "--object builtin:cabinet --angles 0,60 --reposition --reposition-deg 15 --width 240 --height 180"},
+    {"dishwasher", "--object \"" + std::string(JOINTSCAN_SOURCE_DIR) + "/tests/data/dishwasher.json\" --mesh-dir \"" +
+                       std::string(JOINTSCAN_SHARED_DATA_DIR) + "\" --angles 0,-60 --reposition --reposition-deg 20 "
+                       "--reposition-shift 0.05"},
+};
+
+// The two-scan figures: the right type, the axis within 1 deg, its position within 1% of the
+// object's diagonal.
+bool meets_two_scan(const jointscan::sim::ProcessScore& s) {
+  return s.type == s.true_type && s.has_axis && s.axis_error_deg <= 1.0 && s.position_error_fraction <= 0.01;
+}
+
 int run(const std::string& args, const fs::path& log) {
   const std::string cmd = std::string("\"") + JOINTSCAN_EXE + "\" " + args + " >\"" + log.string() + "\" 2>&1";
   const int status = std::system(cmd.c_str());
@@ -41,25 +63,27 @@ int run(const std::string& args, const fs::path& log) {
 }
 
 void usage() {
-  std::cerr << "usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]\n"
+  std::cerr << "usage: bench_process_accuracy [--seeds N] [--object NAME|all] [--two-scans] [--threads N] [--keep]\n"
                "       bench_process_accuracy --score SCAN_DIR OUT_DIR\n";
 }
 
 void print_header() {
-  std::printf("%-8s %4s %4s %8s %9s %9s %8s %8s  %s\n", "object", "seed", "exit", "axis_deg", "position%",
-              "angle_deg", "labels%", "wall_s", "meets");
+  std::printf("%-10s %4s %4s %-10s %8s %8s %9s %9s %9s %8s %8s  %s\n", "object", "seed", "exit", "type",
+              "axis_deg", "sigma", "position%", "sigma%", "angle_deg", "labels%", "wall_s", "meets");
 }
 
 // One row: the score's figures, or what there is without an axis.
 void print_row(const std::string& object, int seed, int exit_code, const jointscan::sim::ProcessScore* score,
-               double wall) {
+               double wall, bool meets) {
   if (score && score->has_axis)
-    std::printf("%-8s %4d %4d %8.3f %9.3f %9.3f %8.2f %8.1f  %s\n", object.c_str(), seed, exit_code,
-                score->axis_error_deg, 100 * score->position_error_fraction, score->max_angle_error_deg,
-                100 * score->label_accuracy, wall, jointscan::sim::meets(*score) ? "yes" : "no");
+    std::printf("%-10s %4d %4d %-10s %8.3f %8.3f %9.3f %9.3f %9.3f %8.2f %8.1f  %s\n", object.c_str(), seed,
+                exit_code, score->type.c_str(), score->axis_error_deg, score->axis_sigma_deg,
+                100 * score->position_error_fraction, 100 * score->point_sigma / score->object_diagonal,
+                score->max_angle_error_deg, 100 * score->label_accuracy, wall, meets ? "yes" : "no");
   else
-    std::printf("%-8s %4d %4d %8s %9s %9s %8.2f %8.1f  no (%s)\n", object.c_str(), seed, exit_code, "-", "-", "-",
-                score ? 100 * score->label_accuracy : 0.0, wall, score ? score->type.c_str() : "no output");
+    std::printf("%-10s %4d %4d %-10s %8s %8s %9s %9s %9s %8.2f %8.1f  no\n", object.c_str(), seed, exit_code,
+                score ? score->type.c_str() : "no output", "-", "-", "-", "-", "-",
+                score ? 100 * score->label_accuracy : 0.0, wall);
   std::fflush(stdout);
 }
 
@@ -85,11 +109,13 @@ int main(int argc, char** argv) {
   }
   int seeds = 8, threads = 2;
   std::string which = "all";
-  bool keep = false;
+  bool keep = false, two_scans = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--keep") {
       keep = true;
+    } else if (arg == "--two-scans") {
+      two_scans = true;
     } else if ((arg == "--seeds" || arg == "--object" || arg == "--threads") && a + 1 < argc) {
       const std::string value = argv[++a];
       if (arg == "--object") which = value;
@@ -100,16 +126,23 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (seeds < 1 || threads < 1 || (which != "all" && which != "pliers" && which != "cabinet")) {
+  const std::vector<SimulatedSet>& sets = two_scans ? kTwoScanSets : kSets;
+  bool known = which == "all";
+  for (const SimulatedSet& set : sets) known |= which == set.object;
+  if (seeds < 1 || threads < 1 || !known) {
     usage();
     return 2;
   }
   const fs::path root = fs::temp_directory_path() / ("bench_process_accuracy_" + std::to_string(::getpid()));
   fs::create_directories(root);
   print_header();
-  for (const SimulatedSet& set : kSets) {
+  for (const SimulatedSet& set : sets) {
     if (which != "all" && which != set.object) continue;
-    int met = 0, results = 0;
+    if (set.object == "dishwasher" && !fs::exists(kDishwasherMesh)) {
+      std::printf("%-10s skipped: %s is absent\n", set.object.c_str(), kDishwasherMesh.c_str());
+      continue;
+    }
+    int met = 0, results = 0, right_type = 0, axis_covered = 0, point_covered = 0;
     for (int seed = 1; seed <= seeds; ++seed) {
       const fs::path scans = root / (set.object + "_" + std::to_string(seed)), out = scans.string() + "_out";
       if (run("simulate " + set.simulate_options + " --seed " + std::to_string(seed) + " -o \"" + scans.string() + "\"",
@@ -130,12 +163,20 @@ int main(int argc, char** argv) {
       } catch (const std::exception& e) {
         std::cerr << "bench_process_accuracy: " << e.what() << "\n";
       }
-      met += scored && jointscan::sim::meets(score);
+      const bool meets = scored && (two_scans ? meets_two_scan(score) : jointscan::sim::meets(score));
+      met += meets;
       results += scored && score.has_axis;
-      print_row(set.object, seed, exit_code, scored ? &score : nullptr, wall);
+      right_type += scored && score.type == score.true_type;
+      if (scored && score.has_axis) {
+        axis_covered += score.axis_error_deg <= score.axis_sigma_deg;
+        point_covered += score.position_error <= score.point_sigma;
+      }
+      print_row(set.object, seed, exit_code, scored ? &score : nullptr, wall, meets);
     }
-    std::printf("%-8s meets issue 6's figures in %d of %d seeds (%d with an axis)\n", set.object.c_str(), met, seeds,
-                results);
+    std::printf("%-10s meets %s in %d of %d seeds (%d with an axis, %d of the right type); within 1 reported "
+                "sigma: axis %d, position %d of %d\n",
+                set.object.c_str(), two_scans ? "the two-scan figures" : "issue 6's figures", met, seeds, results,
+                right_type, axis_covered, point_covered, results);
   }
   if (keep)
     std::cout << "sets and outputs kept in " << root << "\n";

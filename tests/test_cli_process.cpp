@@ -210,6 +210,34 @@ TEST(ProcessDishwasher, MatchesTheGroundTruth) {
   expect_ground_truth(scans, out);
 }
 
+// Two scans, the pliers at 0 and 30 deg (the object moved between them): the joint from the
+// one relative motion and the registrations' covariance of it (two_pose_joint.hpp), with every
+// output written as for N scans, the axis within 1 deg and its position within 1% of the
+// object's diagonal, and 1-sigma error bars that are neither zero nor so wide as to say nothing.
+TEST(ProcessTwoScans, PliersAreRevoluteFromOneRelativeMotion) {
+  TempDir dir("process_two_scans");
+  const auto result = simulate_and_process(
+      dir, "--object builtin:pliers --angles 0,30 --reposition --reposition-deg 15 --width 400 --height 300 --seed 1");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const std::string scans = dir.file("scans"), out = dir.file("out");
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(scans, out);
+  EXPECT_EQ(score.type, "revolute");
+  ASSERT_TRUE(score.has_axis);
+  EXPECT_LE(score.axis_error_deg, 1.0);
+  EXPECT_LE(score.position_error_fraction, 0.01);
+  for (const auto& [file, error] : score.angle_errors_deg) EXPECT_LE(error, 1.0) << file;
+  EXPECT_GE(score.label_accuracy, 0.95);
+  EXPECT_GT(score.axis_sigma_deg, 0.0);
+  EXPECT_LT(score.axis_sigma_deg, 1.0);
+  EXPECT_GT(score.point_sigma, 0.0);
+  EXPECT_LT(score.point_sigma, 0.01 * score.object_diagonal);
+  const json report = read_json(fs::path(out) / "report.json");
+  ASSERT_EQ(report["scans"].size(), 2u);
+  for (const char* mesh : {"part_base.ply", "part_moving.ply", "axis.ply", "overlay.ply"})
+    EXPECT_GT(jointscan::read_ply((fs::path(out) / mesh).string()).faces.size(), 0u) << mesh;
+  for (const auto& s : report["scans"]) EXPECT_TRUE(fs::exists(fs::path(out) / "labels" / s["file"].get<std::string>()));
+}
+
 TEST(ProcessBadInput, EmptyFolder) {
   TempDir dir("process_empty");
   fs::create_directories(dir.path() / "scans");

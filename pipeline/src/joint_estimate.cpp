@@ -1,11 +1,15 @@
 #include "jointscan/pipeline/joint_estimate.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "jointscan/estimation/model_selection.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
+#include "jointscan/estimation/se3_residual.hpp"
+#include "jointscan/estimation/two_pose_joint.hpp"
 
 namespace jointscan::pipeline {
 
@@ -46,10 +50,58 @@ std::vector<RigidPose> with_origin_at(const std::vector<RigidPose>& poses, const
   return out;
 }
 
+// The joint of two poses (the header): the relative motion D = P1 P0^-1 and its covariance,
+// that of P1 (P0 exact).
+JointEstimate two_pose_estimate(const RigidPose& first, const RigidPose& second, const PoseCovariance& covariance,
+                                const Eigen::Vector3d& reference_point, double moving_part_radius) {
+  const Eigen::Matrix3d R = second.R * first.R.transpose();
+  const RigidPose motion{R, second.t - R * first.t};
+  // t_D = t_1 - R_D t_0 under R_1 <- exp([w]x) R_1, t_1 <- t_1 + v: t_D <- t_D + v + [R_D t_0]x w.
+  Eigen::Matrix<double, 6, 6> J = Eigen::Matrix<double, 6, 6>::Identity();
+  J.block<3, 3>(3, 0) = skew(R * first.t);
+  const PoseCovariance motion_covariance = J * covariance * J.transpose();
+  JointEstimate out;
+  if (motion_covariance.llt().info() != Eigen::Success || !motion_covariance.allFinite()) {
+    out.angle_range_deg = rotation_angle(R) * kDegPerRad;
+    out.rotation_noise_deg = std::numeric_limits<double>::infinity();
+    out.warnings.push_back("the registrations do not determine the relative pose's uncertainty");
+    return out;
+  }
+  TwoPoseJointOptions options;
+  options.reference_point = reference_point;
+  options.part_radius = moving_part_radius;
+  const TwoPoseJoint j = two_pose_joint(motion, motion_covariance, options);
+  out.type = joint_type_name(j.type);
+  out.determined = j.type != JointType::rigid;
+  out.has_axis = out.determined;
+  // The axis in B's frame, and in A's through the first pose.
+  out.axis_base = j.axis;
+  out.center_base = j.point;
+  out.axis_moving = first.R.transpose() * j.axis;
+  out.center_moving = first.R.transpose() * (j.point - first.t);
+  out.angles_deg = {0.0, j.angle_rad * kDegPerRad};
+  out.displacements = {0.0, j.displacement};
+  out.angle_range_deg = out.determined ? j.angle_rad * kDegPerRad : rotation_angle(R) * kDegPerRad;
+  out.displacement_range = std::abs(j.displacement);
+  out.rotation_noise_deg = std::sqrt(motion_covariance.topLeftCorner<3, 3>().trace() / 3.0) * kDegPerRad;
+  out.uncertainty_axis_deg = j.axis_sigma_deg;
+  out.uncertainty_center = j.point_sigma;
+  out.rotation_residual_deg = {0.0, j.rotation_residual_rad * kDegPerRad};
+  // The residual translation of the reference point (as the N-pose fit's, about it).
+  const Eigen::Vector3d p_observed = R * reference_point + motion.t;
+  const Eigen::Vector3d p_model = j.model_motion.R * reference_point + j.model_motion.t;
+  out.translation_residual = {0.0, (p_observed - p_model).norm()};
+  return out;
+}
+
 }  // namespace
 
 JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_moving,
-                             const Eigen::Vector3d& reference_point_base) {
+                             const Eigen::Vector3d& reference_point_base, const PoseCovariance& covariance_of_second,
+                             double moving_part_radius) {
+  if (poses_base_from_moving.size() == 2)
+    return two_pose_estimate(poses_base_from_moving[0], poses_base_from_moving[1], covariance_of_second,
+                             reference_point_base, moving_part_radius);
   const Eigen::Vector3d& c = reference_point_base;
   const std::vector<RigidPose> poses = with_origin_at(poses_base_from_moving, c);
   PaperEstimatorOptions options;

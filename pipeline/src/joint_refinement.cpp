@@ -50,11 +50,15 @@ class PartGrid {
     }
   }
 
-  // The nearest point within the cell size that is not scan `i`'s: (scan, point) or (-1, -1).
-  std::pair<int, int> nearest_other(const Eigen::Vector3d& x, int i) const {
+  struct Point {
+    Eigen::Vector3d x;
+    int scan, index;
+  };
+
+  // f(point, squared distance) for every point within the cell size of x.
+  template <class F>
+  void for_each_near(const Eigen::Vector3d& x, F f) const {
     const Eigen::Array3i c = cube(x);
-    double best = cell_ * cell_;
-    const Point* found = nullptr;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz) {
@@ -62,19 +66,23 @@ class PartGrid {
           if (it == cells_.end()) continue;
           const auto [first, count] = it->second;
           for (const Point* q = &points_[first]; q != &points_[first] + count; ++q) {
-            if (q->scan == i) continue;
             const double d2 = (q->x - x).squaredNorm();
-            if (d2 <= best) best = d2, found = q;
+            if (d2 <= cell_ * cell_) f(*q, d2);
           }
         }
+  }
+
+  // The nearest point within the cell size that is not scan `i`'s: (scan, point) or (-1, -1).
+  std::pair<int, int> nearest_other(const Eigen::Vector3d& x, int i) const {
+    double best = cell_ * cell_;
+    const Point* found = nullptr;
+    for_each_near(x, [&](const Point& q, double d2) {
+      if (q.scan != i && d2 <= best) best = d2, found = &q;
+    });
     return found ? std::pair{found->scan, found->index} : std::pair{-1, -1};
   }
 
  private:
-  struct Point {
-    Eigen::Vector3d x;
-    int scan, index;
-  };
   Eigen::Array3i cube(const Eigen::Vector3d& x) const { return (x / cell_).array().floor().cast<int>(); }
   static std::int64_t key(const Eigen::Array3i& c) {
     return (static_cast<std::int64_t>(c.x() & 0x1fffff) << 42) | (static_cast<std::int64_t>(c.y() & 0x1fffff) << 21) |
@@ -438,7 +446,87 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
   return rounds;
 }
 
+// The covariance of scan i's pose of one part from its matches to the other scans' points of
+// it (header: part_pose_uncertainties).
+PoseUncertainty pose_uncertainty(const std::vector<Match>& ms, double residual_scale, double radius) {
+  PoseUncertainty out;
+  out.residuals = ms.size();
+  const double b = residual_scale * residual_scale;
+  Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+  double weight = 0, weighted_r2 = 0;
+  std::vector<double> wr(ms.size());  // w r per residual, for the correlation sum
+  PointCloud at;                      // where each residual is
+  PairJacobian J = PairJacobian::Zero();
+  for (std::size_t k = 0; k < ms.size(); ++k) {
+    const Eigen::Isometry3d identity = Eigen::Isometry3d::Identity();
+    const double r = rigid_pair_residual(ms[k], identity, identity, &J);
+    const double w = 1.0 / (1.0 + r * r / b);
+    H.noalias() += (w * J.head<6>()) * J.head<6>().transpose();
+    weight += w;
+    weighted_r2 += w * r * r;
+    wr[k] = w * r;
+    at.points.push_back(ms[k].p);
+  }
+  if (!(weight > 6.0) || !(weighted_r2 > 0.0)) return out;
+  out.residual_sigma = std::sqrt(weighted_r2 / (weight - 6.0));
+  // Correlated neighbours: var(sum_k w_k r_k J_k) = sum_k,m w_k w_m J_k J_m^T cov(r_k, r_m), with
+  // J_m ~ J_k for neighbours, is kappa sigma^2 H where kappa = 1 + sum_{k, m ~ k} w_k r_k w_m r_m /
+  // sum_k (w_k r_k)^2, the pairs m ~ k within `radius` (the effective sample size is the count
+  // over kappa; the sum stops at the radius, beyond which the correlation is taken as zero).
+  const PartGrid grid({&at}, {Eigen::Isometry3d::Identity()}, radius);
+  double same = 0, cross = 0;
+  for (std::size_t k = 0; k < ms.size(); ++k) {
+    same += wr[k] * wr[k];
+    grid.for_each_near(ms[k].p, [&](const PartGrid::Point& q, double) {
+      if (q.index != static_cast<int>(k)) cross += wr[k] * wr[q.index];
+    });
+  }
+  out.inflation = std::max(1.0, 1.0 + cross / same);
+  const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(H);
+  out.covariance = out.inflation * out.residual_sigma * out.residual_sigma *
+                   ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
+  out.covariance = 0.5 * (out.covariance + out.covariance.transpose());
+  out.determined = ldlt.info() == Eigen::Success && out.covariance.allFinite();
+  return out;
+}
+
 }  // namespace
+
+std::vector<PartPoseUncertainty> part_pose_uncertainties(const std::vector<PartSamples>& parts, int reference,
+                                                         const JointRefinementOptions& options,
+                                                         const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                                         const std::vector<Eigen::Isometry3d>& T_ref_from_moving) {
+  const int n = static_cast<int>(parts.size());
+  std::vector<const PointCloud*> base_clouds, moving_clouds;
+  for (const auto& p : parts) {
+    base_clouds.push_back(&p.base);
+    moving_clouds.push_back(&p.moving);
+  }
+  std::vector<PartPoseUncertainty> out(n);
+  if (!(options.match_distance > 0)) return out;
+  const PartGrid base_grid(base_clouds, T_ref_from_base, options.match_distance);
+  const PartGrid moving_grid(moving_clouds, T_ref_from_moving, options.match_distance);
+  segmentation::parallel_for(n, options.threads, [&](int i) {
+    if (i == reference) return;
+    out[i].base = pose_uncertainty(matches(base_clouds, i, base_grid, T_ref_from_base, T_ref_from_base),
+                                   options.residual_scale, options.match_distance);
+    out[i].moving = pose_uncertainty(matches(moving_clouds, i, moving_grid, T_ref_from_moving, T_ref_from_moving),
+                                     options.residual_scale, options.match_distance);
+  });
+  return out;
+}
+
+PoseCovariance relative_pose_covariance(const Eigen::Isometry3d& T_ref_from_base,
+                                        const Eigen::Isometry3d& T_ref_from_moving,
+                                        const PoseCovariance& base, const PoseCovariance& moving) {
+  // P = T_b T_m^-1 under T <- Exp(xi) T for both: P <- Exp(xi_b) P Exp(-xi_m), to first order
+  // R_P <- exp([w_b - R_P w_m]x) R_P and t_P <- t_P + v_b + w_b x t_P - R_P v_m.
+  const Eigen::Isometry3d P = T_ref_from_base * T_ref_from_moving.inverse();
+  Eigen::Matrix<double, 6, 6> J_b = Eigen::Matrix<double, 6, 6>::Identity(), J_m = Eigen::Matrix<double, 6, 6>::Zero();
+  J_b.block<3, 3>(3, 0) = -skew(P.translation());
+  J_m.block<3, 3>(0, 0) = J_m.block<3, 3>(3, 3) = -P.linear();
+  return J_b * base * J_b.transpose() + J_m * moving * J_m.transpose();
+}
 
 Eigen::Isometry3d screw_motion(const ScrewJoint& joint, double phi, double d) {
   Eigen::Isometry3d M = Eigen::Isometry3d::Identity();

@@ -349,6 +349,10 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   std::vector<double>& angle_deg = a.angle_deg;
   angle_deg.assign(n, 0.0);
   if (no_joint.empty()) {
+    JointRefinementOptions together;
+    together.match_distance = match_distance;
+    together.residual_scale = scale.surface_tolerance;
+    together.threads = threads;
     auto estimate = [&] {
       std::vector<RigidPose> poses;
       for (int i : order) {
@@ -356,7 +360,19 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
         poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
       }
       progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
-      return estimate_joint(poses, moving_part.centroid);
+      // Two scans: the one relative motion's covariance, from both parts' registrations at the
+      // current poses (joint_refinement.hpp).
+      PoseCovariance covariance = PoseCovariance::Zero();
+      if (order.size() == 2) {
+        std::vector<PartSamples> samples;
+        for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
+        const int s = order[1];
+        const PartPoseUncertainty u =
+            part_pose_uncertainties(samples, r, together, T_ref_from_base, T_ref_from_moving)[s];
+        covariance = relative_pose_covariance(T_ref_from_base[s], T_ref_from_moving[s], u.base.covariance,
+                                              u.moving.covariance);
+      }
+      return estimate_joint(poses, moving_part.centroid, covariance, moving_part.rms_radius);
     };
     joint = estimate();
     // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
@@ -383,10 +399,6 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     for (std::size_t k = 0; k < order.size(); ++k)
       if (!is_outlier(joint, k)) explained.push_back(order[k]);
     const std::optional<ScrewFamily> family = screw_family(joint.type);
-    JointRefinementOptions together;
-    together.match_distance = match_distance;
-    together.residual_scale = scale.surface_tolerance;
-    together.threads = threads;
     std::optional<JointRefinement> constrained;  // the joint-constrained fit, where one ran
     if (family && explained.size() >= 3 && explained[0] == r) {
       progress.report("constrain", "part poses of " + std::to_string(explained.size()) + " scans under the " +

@@ -69,6 +69,7 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
 
   const json& joint = report.at("joint");
   score.type = joint.at("type");
+  score.true_type = truth.at("joint_type");
   score.has_axis = joint.contains("axis") && joint.at("axis").is_array();
   if (!score.has_axis) return score;
   const Eigen::Vector3d axis = vec(joint.at("axis")).normalized();
@@ -77,6 +78,9 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
   const Eigen::Vector3d d = vec(truth.at("axis_point")) - vec(joint.at("point"));
   score.position_error = (d - d.dot(axis) * axis).norm();
   score.position_error_fraction = score.object_diagonal > 0 ? score.position_error / score.object_diagonal : 0.0;
+  const json& sigma = joint.at("uncertainty");
+  score.axis_sigma_deg = sigma.at("axis_deg").get<double>();
+  score.point_sigma = sigma.at("point").get<double>();
 
   const double sign = (axis.dot(true_axis) > 0 ? 1.0 : -1.0) * (score.parts_swapped ? -1.0 : 1.0);
   std::map<std::string, double> estimated;

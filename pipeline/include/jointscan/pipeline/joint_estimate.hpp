@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "jointscan/estimation/rotation.hpp"
+#include "jointscan/estimation/two_pose_joint.hpp"
 
 namespace jointscan::pipeline {
 
@@ -35,7 +36,13 @@ struct JointEstimate {
 
 // poses_base_from_moving[i] = the moving part seen from the base in scan i (pose 0 is the
 // reference). The axis point is chosen nearest `reference_point_base` (base frame).
+// Two poses: the joint from the one relative motion (two_pose_joint.hpp), with
+// `covariance_of_second` its covariance (pose 0 taken as exact, the convention of
+// se3_residual.hpp) and `moving_part_radius` the moving part's RMS radius about the reference
+// point; it has no outliers, and its residuals are those of the second pose.
 JointEstimate estimate_joint(const std::vector<RigidPose>& poses_base_from_moving,
-                             const Eigen::Vector3d& reference_point_base);
+                             const Eigen::Vector3d& reference_point_base,
+                             const PoseCovariance& covariance_of_second = PoseCovariance::Zero(),
+                             double moving_part_radius = 0);
 
 }  // namespace jointscan::pipeline

@@ -26,6 +26,7 @@
 #include <Eigen/Geometry>
 #include <vector>
 
+#include "jointscan/estimation/two_pose_joint.hpp"
 #include "jointscan/io/point_cloud.hpp"
 
 namespace jointscan::pipeline {
@@ -76,5 +77,39 @@ JointRefinement refine_with_joint(const std::vector<PartSamples>& parts, int ref
 int refine_parts_together(const std::vector<PartSamples>& parts, int reference,
                           const JointRefinementOptions& options, std::vector<Eigen::Isometry3d>* T_ref_from_base,
                           std::vector<Eigen::Isometry3d>* T_ref_from_moving);
+
+// The uncertainty of one registered pose T_ref_from_part of a scan: the Gauss-Newton matrix of
+// its point-to-plane residuals at the poses given (its points matched to the other scans' points
+// of the part, leave-one-out as the rounds, Cauchy weights w at residual_scale),
+// H = sum_k w_k J_k J_k^T, J_k = (x_k x n_k, n_k), scaled by the measured residual variance
+// sigma^2 = sum w r^2 / (sum w - 6) and inflated by kappa for correlated neighbouring
+// residuals: kappa = 1 + sum over pairs of residuals within one match distance of each other of
+// w r w' r' / sum (w r)^2, the lag sum of an effective sample size over the neighbour graph (a
+// residual shares its matched point and that point's noise with its neighbours). Covariance
+// kappa sigma^2 H^-1 of the left update T <- Exp(xi) T, xi = (rotation vector, translation) in
+// the reference frame.
+struct PoseUncertainty {
+  PoseCovariance covariance = PoseCovariance::Zero();
+  double residual_sigma = 0, inflation = 1;
+  std::size_t residuals = 0;
+  bool determined = false;  // enough matches and H invertible
+};
+struct PartPoseUncertainty {
+  PoseUncertainty base, moving;
+};
+
+// Per scan, at the poses given (typically those of refine_parts_together); the reference's
+// poses are the gauge (zero covariance, determined false).
+std::vector<PartPoseUncertainty> part_pose_uncertainties(const std::vector<PartSamples>& parts, int reference,
+                                                         const JointRefinementOptions& options,
+                                                         const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                                         const std::vector<Eigen::Isometry3d>& T_ref_from_moving);
+
+// The covariance of the moving part seen from the base, P = T_ref_from_base T_ref_from_moving^-1,
+// by first-order propagation of the two poses' independent covariances (above), in the
+// convention of se3_residual.hpp (R_P = exp([w]x) R_P_true, t_P = t_P_true + v; (w, v)).
+PoseCovariance relative_pose_covariance(const Eigen::Isometry3d& T_ref_from_base,
+                                        const Eigen::Isometry3d& T_ref_from_moving,
+                                        const PoseCovariance& base, const PoseCovariance& moving);
 
 }  // namespace jointscan::pipeline

@@ -28,6 +28,10 @@ struct ProcessScore {
   double max_angle_error_deg = 0;
   double label_accuracy = 0;          // 0..1
   bool parts_swapped = false;         // the output's base is the simulator's moving part
+  std::string true_type;              // ground_truth.json joint_type
+  // The report's 1-sigma (joint.uncertainty), when has_axis: axis direction (deg) and axis
+  // line across itself (scan units).
+  double axis_sigma_deg = 0, point_sigma = 0;
 };
 
 // Issue 6's tolerances (axis 0.5 deg, position 0.5% of the diagonal, every angle 0.5 deg,
