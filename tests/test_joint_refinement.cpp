@@ -3,11 +3,13 @@
 // part labels, part poses and joint perturbed, refined back.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <random>
 #include <tuple>
 
 #include "jointscan/estimation/rotation.hpp"
+#include "jointscan/estimation/se3_residual.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/simulation/articulated_object.hpp"
@@ -199,3 +201,43 @@ TEST(JointRefinement, PartsTogetherRecoverThePliersPlatePoses) {
 }
 
 }  // namespace
+
+// relative_pose_covariance against sampling: both poses perturbed as T <- Exp(xi) T with their
+// covariances, the relative pose's error in se3_residual.hpp's convention scatters as predicted.
+TEST(PoseUncertainty, RelativePoseCovarianceMatchesSampledScatter) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const Eigen::Isometry3d T_b = perturbation(20.0, 0.5, Eigen::Vector3d(0.3, -0.2, 1.0), rng);
+  const Eigen::Isometry3d T_m = perturbation(50.0, 0.8, Eigen::Vector3d(-0.4, 0.1, 2.0), rng);
+  auto random_covariance = [&](double scale) {
+    Eigen::Matrix<double, 6, 6> A;
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) A(r, c) = scale * g(rng);
+    return PoseCovariance(A * A.transpose() + scale * scale * PoseCovariance::Identity());
+  };
+  const PoseCovariance C_b = random_covariance(1e-3), C_m = random_covariance(2e-3);
+  const PoseCovariance predicted = relative_pose_covariance(T_b, T_m, C_b, C_m);
+  const Eigen::Matrix<double, 6, 6> L_b = C_b.llt().matrixL(), L_m = C_m.llt().matrixL();
+  auto exp_left = [](const Eigen::Matrix<double, 6, 1>& xi, const Eigen::Isometry3d& T) {
+    Eigen::Isometry3d U = Eigen::Isometry3d::Identity();
+    U.linear() = so3_exp(xi.head<3>());
+    U.translation() = xi.tail<3>();
+    return U * T;
+  };
+  const Eigen::Isometry3d P = T_b * T_m.inverse();
+  PoseCovariance sampled = PoseCovariance::Zero();
+  const int draws = 20000;
+  for (int k = 0; k < draws; ++k) {
+    Eigen::Matrix<double, 6, 1> z_b, z_m;
+    for (int a = 0; a < 6; ++a) z_b[a] = g(rng), z_m[a] = g(rng);
+    const Eigen::Isometry3d P_k = exp_left(L_b * z_b, T_b) * exp_left(L_m * z_m, T_m).inverse();
+    Eigen::Matrix<double, 6, 1> e;
+    e << so3_log(P_k.linear() * P.linear().transpose()), P_k.translation() - P.translation();
+    sampled += e * e.transpose() / draws;
+  }
+  // Sampling error of a covariance entry: about sqrt(2 / draws) = 1% of the diagonal scale.
+  for (int a = 0; a < 6; ++a)
+    for (int c = 0; c < 6; ++c)
+      EXPECT_NEAR(sampled(a, c), predicted(a, c), 0.05 * std::sqrt(predicted(a, a) * predicted(c, c)))
+          << a << "," << c;
+}

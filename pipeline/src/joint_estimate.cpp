@@ -91,6 +91,11 @@ JointEstimate two_pose_estimate(const RigidPose& first, const RigidPose& second,
   const Eigen::Vector3d p_observed = R * reference_point + motion.t;
   const Eigen::Vector3d p_model = j.model_motion.R * reference_point + j.model_motion.t;
   out.translation_residual = {0.0, (p_observed - p_model).norm()};
+  // One pose is always some screw: nothing checks it against other poses (a wrong part tracking
+  // gives a joint too, typically a helical one).
+  if (out.determined)
+    out.warnings.push_back("two scans: the " + out.type +
+                           " joint is the screw of one relative motion, not checked against any other pose");
   return out;
 }
 
