@@ -57,3 +57,4 @@ endif()
 # read with libpng.
 find_package(PNG REQUIRED)
 jointscan_test(test_report_html SOURCES test_report_html.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
+jointscan_test(test_two_pose_joint SOURCES test_two_pose_joint.cpp LIBS jointscan_estimation)
