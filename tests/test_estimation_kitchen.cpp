@@ -108,10 +108,10 @@ TEST(KitchenLogs, DoorsAreRevoluteAboutThePlaneNormalDrawersPrismaticGlitchesFla
     const std::vector<int> jumps = glitches(poses);
     glitches_seen += static_cast<int>(jumps.size());
     for (int i : jumps) EXPECT_TRUE(fit.outlier[i]) << name << ": glitch at pose " << i << " not flagged";
-    std::printf("%s: %zu poses, turn %.1f deg, travel %.3f: %s, axis vs plane normal %.2f deg, "
-                "%zu glitches, %d outliers\n",
-                name.c_str(), poses.size(), turn, travel, joint_type_name(fit.type), axis_angle, jumps.size(),
-                fit.num_outliers);
+    std::printf("%s: %zu poses, turn %.1f deg, travel %.3f: %s, axis vs plane normal %.2f deg (1-sigma %.2f, "
+                "serial correlation %.2f), %zu glitches, %d outliers\n",
+                name.c_str(), poses.size(), turn, travel, joint_type_name(fit.type), axis_angle,
+                fit.uncertainty.axis_b_deg, fit.serial_correlation, jumps.size(), fit.num_outliers);
   }
   EXPECT_GE(doors, 1);
   EXPECT_GE(drawers, 1);

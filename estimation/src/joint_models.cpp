@@ -1228,7 +1228,27 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
   fit.num_parameters = joint_parameter_count(type, n);
   fit.bic = fit.chi2 + fit.num_parameters * std::log(6.0 * n);
   model->export_to(&fit, inlier);
-  if (options.covariance && have_info) model->uncertainty(info, inlier, &fit);
+  if (options.covariance && have_info) {
+    model->uncertainty(info, inlier, &fit);
+    // Serial correlation (joint_models.hpp): lag-1 autocorrelation of the whitened rotation
+    // residuals over consecutive inliers, and the AR(1) variance factor of the error bars.
+    double lagged = 0, total = 0;
+    int pairs = 0;
+    for (int i = 0; i < n; ++i) {
+      if (!inlier[i]) continue;
+      const Eigen::Vector3d e = noise.rotation_whitening_a * rot_a[i];
+      total += e.squaredNorm();
+      if (i + 1 < n && inlier[i + 1]) lagged += e.dot(noise.rotation_whitening_a * rot_a[i + 1]), ++pairs;
+    }
+    const double rho = total > 0 ? lagged / total : 0.0;
+    fit.serial_correlation = rho;
+    if (rho * std::sqrt(3.0 * pairs) >= 3.0) {
+      const double factor = std::sqrt((1 + std::min(rho, 0.99)) / (1 - std::min(rho, 0.99)));
+      for (double* u : {&fit.uncertainty.axis_a_deg, &fit.uncertainty.axis_b_deg, &fit.uncertainty.center_a,
+                        &fit.uncertainty.center_b})
+        *u *= factor;
+    }
+  }
   return fit;
 }
 

@@ -132,9 +132,16 @@ struct JointFit {
   // residuals, per-pose joint variables marginalised): RMS angle error of the axis (deg) and
   // RMS displacement of the axis line perpendicular to itself at the reported centers.
   // Revolute family only (zero for the other types).
+  // Residuals correlated in time (a tracker's drift) make them too small: with rho the lag-1
+  // autocorrelation of the inliers' whitened rotation residuals over consecutive poses (the one
+  // signed residual every model exposes), significant when rho sqrt(3 pairs) >= 3 (3 sigma
+  // under independent residuals), they are multiplied by the AR(1) factor
+  // sqrt((1 + rho) / (1 - rho)) (rho at most 0.99): the variance of a slowly varying
+  // parameter's estimate under AR(1) noise.
   struct Uncertainty {
     double axis_a_deg = 0, axis_b_deg = 0, center_a = 0, center_b = 0;
   } uncertainty;
+  double serial_correlation = 0;  // rho above (with `covariance`)
   double chi2 = 0;            // sum_i min(s_i, outlier_cost(N))
   int num_parameters = 0;
   double bic = 0;             // chi2 + k ln(6N)
