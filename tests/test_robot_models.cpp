@@ -48,11 +48,14 @@ struct ProcessedSet {
   std::string err;
 };
 
+jointscan::test::CommandResult process_scans(const std::string& scans, const fs::path& out, const std::string& units) {
+  return run_jointscan("process --quiet --units " + units + " \"" + scans + "\" -o \"" + out.string() + "\"");
+}
+
 ProcessedSet process_testdata(const std::string& name, const std::string& units) {
   ProcessedSet set{name, units, std::make_unique<TempDir>("models_" + name), {}, -1, {}};
   set.out = set.dir->path() / "out";
-  const auto r = run_jointscan("process --quiet --units " + units + " \"" + jointscan::test::testdata(name) +
-                               "\" -o \"" + set.out.string() + "\"");
+  const auto r = process_scans(jointscan::test::testdata(name), set.out, units);
   set.exit_code = r.exit_code;
   set.err = r.err;
   return set;
@@ -215,16 +218,23 @@ void expect_model_poses(const PoseCheck& check, const json& report) {
   }
 }
 
+// The models of a process output checked against its report: the URDF by urdfdom and
+// check_urdf, the MJCF loaded, posed per scan and stepped in MuJoCo (`truth_file`: the
+// simulator's ground_truth.json of the scans, for the noise sigma and the printed truth).
+void expect_models_match_report(const fs::path& out, const fs::path& truth_file, const Eigen::Vector3d& origin_m) {
+  expect_urdf_matches_report(out);
+  expect_model_poses(mjcf_pose_check(out, truth_file, origin_m), read_json(out / "report.json"));
+}
+
 class RobotModels : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
 
 TEST_P(RobotModels, UrdfParsesAndMjcfPutsTheMovingPartWhereTheReportDoes) {
   const auto [name, units] = GetParam();
   const ProcessedSet set = process_testdata(name, units);
   ASSERT_EQ(set.exit_code, 0) << set.err;
-  expect_urdf_matches_report(set.out);
   const fs::path truth = fs::path(jointscan::test::testdata(name)) / "ground_truth.json";
+  expect_models_match_report(set.out, truth, Eigen::Vector3d::Zero());
   const json report = read_json(set.out / "report.json");
-  expect_model_poses(mjcf_pose_check(set.out, truth, Eigen::Vector3d::Zero()), report);
 
   // export rewrites them, here in the base-centroid frame with a denser material: the base's
   // centre of mass is the origin and the masses scale with the density.
@@ -253,6 +263,27 @@ TEST_P(RobotModels, UrdfParsesAndMjcfPutsTheMovingPartWhereTheReportDoes) {
 INSTANTIATE_TEST_SUITE_P(Testdata, RobotModels,
                          ::testing::Values(std::make_pair("pliers", "mm"), std::make_pair("cabinet", "m")),
                          [](const auto& info) { return std::string(info.param.first); });
+
+// A simulated Sektion drawer: the top drawer of the shared data's URDF kitchen cabinet
+// (simulation/README.md, "Sets for an evaluation"), 8 laser scans pulled out 0.1 to 0.3 m with
+// the cabinet fixed. process finds the simulator's joint type (prismatic), and the models of its
+// result hold the checks above for every scan. At 288 x 216 the base mesh has some 170 k faces;
+// MuJoCo 2.2 refuses an STL of more than 200 k (docs/robot-models.md), as at 320 x 240.
+TEST(RobotModelsSektionDrawer, UrdfParsesAndMjcfPutsTheDrawerWhereTheReportDoes) {
+  const std::string urdf = jointscan::test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
+  if (urdf.empty()) GTEST_SKIP() << "../shared/data/cad/sektion is absent";
+  TempDir dir("models_drawer");
+  const fs::path scans = dir.path() / "scans", out = dir.path() / "out";
+  const auto simulated = run_jointscan("simulate --object \"" + urdf +
+                                       "\" --joint drawer_top_joint --angles 0.1,0.13,0.16,0.19,0.22,0.25,0.28,0.3 "
+                                       "--width 288 --height 216 --seed 1 -o \"" + scans.string() + "\"");
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  const auto processed = process_scans(scans.string(), out, "m");
+  ASSERT_EQ(processed.exit_code, 0) << processed.err;
+  const json truth = read_json(scans / "ground_truth.json");
+  EXPECT_EQ(read_json(out / "report.json")["joint"]["type"], truth["joint_type"]);
+  expect_models_match_report(out, scans / "ground_truth.json", Eigen::Vector3d::Zero());
+}
 
 // A folder that is not a process output, and a report from another version or with a key
 // missing: exit 2 naming the problem, nothing written.
