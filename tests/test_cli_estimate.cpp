@@ -118,7 +118,7 @@ TEST(CliEstimate, TextOutputAndEveryFormat) {
   ASSERT_EQ(text.exit_code, 0) << text.err;
   EXPECT_NE(text.out.find("axis"), std::string::npos);
   EXPECT_NE(text.out.find("center"), std::string::npos);
-  EXPECT_THROW(static_cast<void>(nlohmann::json::parse(text.out)), nlohmann::json::parse_error);
+  EXPECT_FALSE(nlohmann::json::accept(text.out));  // text, not JSON
   EXPECT_EQ(run_jointscan("estimate --format ply " + quoted(files[0].first)).exit_code, 2);
   EXPECT_EQ(run_jointscan("estimate --bogus " + quoted(files[0].first)).exit_code, 2);
   EXPECT_EQ(run_jointscan("estimate").exit_code, 2);
@@ -172,7 +172,7 @@ TEST(CliEstimate, DegenerateMotionExits1WithAReason) {
   const auto w = run_jointscan("estimate --json " + quoted(write(dir, "two.txt", xyzq_text(door.poses))));
   EXPECT_EQ(w.exit_code, 0) << w.err;
   EXPECT_NE(w.err.find("warning"), std::string::npos);
-  EXPECT_NO_THROW(static_cast<void>(nlohmann::json::parse(w.out)));
+  EXPECT_TRUE(nlohmann::json::accept(w.out));
 }
 
 TEST(CliMontecarlo, CsvHasTheSpecHeaderAndOneRowPerMethodConditionAndParam) {
