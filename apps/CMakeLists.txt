@@ -37,8 +37,10 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   add_executable(bench_process bench_process.cpp)
   target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
   # How often the pipeline meets the acceptance figures (docs/testing.md) over seeds of the testdata simulations.
-  add_executable(bench_process_accuracy bench_process_accuracy.cpp)
+  # --matrix: objects x sensors x scenes x seeds (process_matrix.hpp).
+  add_executable(bench_process_accuracy bench_process_accuracy.cpp process_matrix.cpp)
   target_link_libraries(bench_process_accuracy PRIVATE jointscan_simulation)
-  target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  target_compile_definitions(bench_process_accuracy PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>"
+    JOINTSCAN_SHARED_DATA_DIR="${JOINTSCAN_SHARED_DATA_DIR}" JOINTSCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(bench_process_accuracy jointscan)
 endif()

@@ -7,7 +7,8 @@
 //
 // usage: bench_process_accuracy [--seeds N] [--object pliers|cabinet|all] [--threads N] [--keep]
 // (--keep leaves the simulated sets and outputs in the temporary folder it prints), or
-//        bench_process_accuracy --score SCAN_DIR OUT_DIR   to score one existing output.
+//        bench_process_accuracy --score SCAN_DIR OUT_DIR   to score one existing output, or
+//        bench_process_accuracy --matrix ...   objects x sensors x scenes (process_matrix.hpp).
 #include <unistd.h>
 
 #include <chrono>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "jointscan/simulation/process_score.hpp"
+#include "process_matrix.hpp"
 
 namespace {
 
@@ -67,6 +69,7 @@ void print_row(const std::string& object, int seed, int exit_code, const jointsc
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "--matrix") return jointscan::bench::process_matrix_main(argc - 1, argv + 1);
   if (argc == 4 && std::string(argv[1]) == "--score") {
     try {
       const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(argv[2], argv[3]);

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "jointscan/estimation/rotation.hpp"
+#include "jointscan/io/json_eigen.hpp"
 #include "jointscan/io/ply.hpp"
 
 namespace jointscan::sim {
@@ -31,9 +32,15 @@ Eigen::Vector3d vec(const json& j) { return {j.at(0).get<double>(), j.at(1).get<
 
 }  // namespace
 
+ProcessTolerances widened(const ProcessTolerances& t, double factor) {
+  return {factor * t.axis_deg, factor * t.position_fraction, factor * t.angle_deg,
+          1.0 - factor * (1.0 - t.label_accuracy)};
+}
+
 bool meets(const ProcessScore& s, const ProcessTolerances& t) {
   return s.has_axis && s.axis_error_deg <= t.axis_deg && s.position_error_fraction <= t.position_fraction &&
-         s.max_angle_error_deg <= t.angle_deg && s.label_accuracy >= t.label_accuracy;
+         s.max_displacement_error_fraction <= t.position_fraction && s.max_angle_error_deg <= t.angle_deg &&
+         s.label_accuracy >= t.label_accuracy;
 }
 
 ProcessScore score_process_output(const std::string& scan_dir, const std::string& out_dir) {
@@ -69,24 +76,43 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
 
   const json& joint = report.at("joint");
   score.type = joint.at("type");
+  score.prismatic = truth.at("joint_type") == "prismatic";
   score.has_axis = joint.contains("axis") && joint.at("axis").is_array();
   if (!score.has_axis) return score;
   const Eigen::Vector3d axis = vec(joint.at("axis")).normalized();
   const Eigen::Vector3d true_axis = vec(truth.at("axis_dir")).normalized();
   score.axis_error_deg = line_angle_deg(axis, true_axis);
-  const Eigen::Vector3d d = vec(truth.at("axis_point")) - vec(joint.at("point"));
-  score.position_error = (d - d.dot(axis) * axis).norm();
-  score.position_error_fraction = score.object_diagonal > 0 ? score.position_error / score.object_diagonal : 0.0;
+  if (!score.prismatic) {
+    const Eigen::Vector3d d = vec(truth.at("axis_point")) - vec(joint.at("point"));
+    score.position_error = (d - d.dot(axis) * axis).norm();
+    score.position_error_fraction = score.object_diagonal > 0 ? score.position_error / score.object_diagonal : 0.0;
+  }
 
   const double sign = (axis.dot(true_axis) > 0 ? 1.0 : -1.0) * (score.parts_swapped ? -1.0 : 1.0);
-  std::map<std::string, double> estimated;
-  for (const auto& s : report.at("scans")) estimated[s.at("file")] = s.at("joint_angle_deg").get<double>();
+  std::map<std::string, const json*> estimated;
+  for (const auto& s : report.at("scans")) estimated[s.at("file")] = &s;
   for (const auto& s : truth.at("scans")) {
     const std::string file = s.at("file");
     const auto found = estimated.find(file);
     if (found == estimated.end())
       throw std::runtime_error((fs::path(out_dir) / "report.json").string() + ": no scan " + file);
-    const double error = std::abs(sign * found->second - s.at("joint_angle_deg").get<double>());
+    const json& e = *found->second;
+    double error = 0;
+    if (score.prismatic) {
+      // The moving part seen from the base (both model frames are the reference scan's, where
+      // this is the identity): its translation along the axis is the displacement, and any
+      // rotation is an error, a slide turns nothing.
+      const Eigen::Matrix4d base_from_moving =
+          matrix_from_json(e.at("pose_base")).inverse() * matrix_from_json(e.at("pose_moving"));
+      const double displacement = sign * axis.dot(base_from_moving.topRightCorner<3, 1>());
+      const double fraction = score.object_diagonal > 0
+                                  ? std::abs(displacement - s.at("joint_offset").get<double>()) / score.object_diagonal
+                                  : 0.0;
+      score.max_displacement_error_fraction = std::max(score.max_displacement_error_fraction, fraction);
+      error = rotation_angle(base_from_moving.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+    } else {
+      error = std::abs(sign * e.at("joint_angle_deg").get<double>() - s.at("joint_angle_deg").get<double>());
+    }
     score.angle_errors_deg.emplace_back(file, error);
     score.max_angle_error_deg = std::max(score.max_angle_error_deg, error);
   }

@@ -27,4 +27,12 @@ inline nlohmann::json json_matrix(const RigidPose& pose) {
   return json_matrix(T);
 }
 
+// The inverse of json_matrix: four rows of four numbers (throws nlohmann::json::exception if not).
+inline Eigen::Matrix4d matrix_from_json(const nlohmann::json& rows) {
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = rows.at(r).at(c).get<double>();
+  return T;
+}
+
 }  // namespace jointscan
