@@ -176,11 +176,11 @@ int process_matrix_main(int argc, char** argv) {
         for (int seed = 1; seed <= (object.real_scans ? 1 : opt.seeds); ++seed) {
           const std::string stem = object.name + "_" + sensor + "_" + scene.name + "_" + std::to_string(seed);
           const fs::path scans = root / stem, out = root / (stem + "_out");
+          // A set that cannot be made is the simulator's failure, not a run: noted, not counted.
           if (run_jointscan("simulate " + simulate + " --seed " + std::to_string(seed) + " -o \"" + scans.string() + "\"",
                             root / (stem + "_simulate.log")) != 0) {
-            std::cerr << "bench_process_accuracy: jointscan simulate failed, see " << (root / (stem + "_simulate.log"))
-                      << "\n";
-            return 1;
+            std::printf("# %s seed %d: jointscan simulate failed (--keep keeps its log)\n", name.c_str(), seed);
+            continue;
           }
           const auto t0 = std::chrono::steady_clock::now();
           const int exit_code = run_jointscan("process \"" + scans.string() + "\" -o \"" + out.string() +

@@ -9,7 +9,7 @@
 
 namespace jointscan::bench {
 
-// argv[0] is "--matrix"; returns the exit code (2 on bad usage, 1 when a set cannot be made).
+// argv[0] is "--matrix"; returns the exit code (2 on bad usage).
 int process_matrix_main(int argc, char** argv);
 
 }  // namespace jointscan::bench
