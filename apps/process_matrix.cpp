@@ -110,11 +110,13 @@ void print_cell(const Cell& c) {
 void print_run(const std::string& cell, int seed, int exit_code, const ProcessScore* score, double wall,
                const char* verdict) {
   if (score && score->has_axis)
-    std::fprintf(stderr, "%s seed %d: exit %d, %s, axis %.3f deg, %s %.3f%%, angle %.3f deg, labels %.2f%%, %.1f s: %s\n",
+    std::fprintf(stderr,
+                 "%s seed %d: exit %d, %s, axis %.3f deg, %s %.3f%%, angle %.3f deg, labels %.2f%%, %d scans left "
+                 "out, %.1f s: %s\n",
                  cell.c_str(), seed, exit_code, score->type.c_str(), score->axis_error_deg,
                  score->prismatic ? "displacement" : "position",
                  100 * (score->prismatic ? score->max_displacement_error_fraction : score->position_error_fraction),
-                 score->max_angle_error_deg, 100 * score->label_accuracy, wall, verdict);
+                 score->max_angle_error_deg, 100 * score->label_accuracy, score->scans_left_out, wall, verdict);
   else
     std::fprintf(stderr, "%s seed %d: exit %d, %s, %.1f s: %s\n", cell.c_str(), seed, exit_code,
                  score ? score->type.c_str() : "no output", wall, verdict);

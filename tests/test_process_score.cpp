@@ -1,6 +1,7 @@
 // The acceptance scoring of a `process` output (simulation/process_score.hpp) on a prismatic
-// joint: a report made of the simulator's own part poses scores no error, and a known error in
-// one scan's displacement or rotation is measured as that error.
+// joint: a report made of the simulator's own part poses scores no error, a known error in one
+// scan's displacement or rotation is measured as that error, and a scan the output left out
+// costs its points' labels.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -56,6 +57,7 @@ class PrismaticScore : public ::testing::Test {
     report["joint"] = {{"type", "prismatic"}, {"axis", truth["axis_dir"]}, {"point", truth["axis_point"]}};
     for (const json& s : truth["scans"]) {
       fs::copy_file(scans / s["file"].get<std::string>(), out / "labels" / s["file"].get<std::string>());
+      report["input"]["scans"].push_back(s["file"]);
       report["scans"].push_back({{"file", s["file"]},
                                  {"joint_angle_deg", 0.0},
                                  {"pose_base", json_matrix(Matrix4d(homogeneous(s["pose_base"]) * ref_from_base))},
@@ -120,6 +122,22 @@ TEST_F(PrismaticScore, ATurnOfTheSlidingPartIsAnAngleError) {
   EXPECT_NEAR(s.max_angle_error_deg, 0.7, 1e-6);
   EXPECT_FALSE(meets(s));
   EXPECT_TRUE(meets(s, kDepthCameraTolerances));
+}
+
+TEST_F(PrismaticScore, AScanLeftOutHasItsPointsUnassigned) {
+  const ProcessScore all = score();
+  const std::string file = report["scans"][2]["file"];
+  report["scans"].erase(2);
+  report["input"]["scans"].erase(2);
+  fs::remove(out / "labels" / file);
+  const ProcessScore s = score();
+  EXPECT_EQ(s.scans_left_out, 1);
+  const json& left = truth["scans"][2];
+  std::size_t object_points = 0;
+  for (const json& t : truth["scans"]) object_points += t["points_base"].get<std::size_t>() + t["points_moving"].get<std::size_t>();
+  const double lost = static_cast<double>(left["points_base"].get<std::size_t>() + left["points_moving"].get<std::size_t>());
+  EXPECT_NEAR(s.label_accuracy, all.label_accuracy - lost / object_points, 1e-12);
+  EXPECT_EQ(s.angle_errors_deg.size(), 2u);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -48,19 +49,24 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
   const json report = read_json(fs::path(out_dir) / "report.json");
   ProcessScore score;
 
-  // Labels: counts[true][output] over every scan; the box of the reference's object points.
+  // Labels: counts[true][output] over every scan; the box of the reference's object points. A
+  // scan the output left out (not in input.scans, no labels file) has all its points unassigned.
+  std::set<std::string> reported;
+  for (const auto& file : report.at("input").at("scans")) reported.insert(file.get<std::string>());
   std::size_t counts[2][3] = {};
   Eigen::AlignedBox3d box;
   for (const auto& s : truth.at("scans")) {
     const std::string file = s.at("file");
+    const bool left_out = reported.count(file) == 0;
+    score.scans_left_out += left_out;
     const PointCloud input = read_ply((fs::path(scan_dir) / file).string());
-    const PointCloud labelled = read_ply((fs::path(out_dir) / "labels" / file).string());
-    if (labelled.labels.size() != input.labels.size())
+    const PointCloud labelled = left_out ? PointCloud{} : read_ply((fs::path(out_dir) / "labels" / file).string());
+    if (!left_out && labelled.labels.size() != input.labels.size())
       throw std::runtime_error((fs::path(out_dir) / "labels" / file).string() + ": " +
                                std::to_string(labelled.labels.size()) + " labels for " +
                                std::to_string(input.labels.size()) + " scan points");
     for (std::size_t k = 0; k < input.labels.size(); ++k) {
-      const int t = input.labels[k], e = labelled.labels[k];
+      const int t = input.labels[k], e = left_out ? 2 : labelled.labels[k];
       if (t != 0 && t != 1) continue;
       if (e >= 0 && e <= 2) ++counts[t][e];
       if (file == truth.at("reference_file")) box.extend(input.points[k]);
@@ -93,6 +99,7 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
   for (const auto& s : report.at("scans")) estimated[s.at("file")] = &s;
   for (const auto& s : truth.at("scans")) {
     const std::string file = s.at("file");
+    if (reported.count(file) == 0) continue;  // left out: no angle, its labels counted unassigned
     const auto found = estimated.find(file);
     if (found == estimated.end())
       throw std::runtime_error((fs::path(out_dir) / "report.json").string() + ": no scan " + file);

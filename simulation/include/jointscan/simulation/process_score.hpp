@@ -37,6 +37,7 @@ struct ProcessScore {
   double max_angle_error_deg = 0;     // prismatic: the worst rotation of the moving part
   double label_accuracy = 0;          // 0..1
   bool parts_swapped = false;         // the output's base is the simulator's moving part
+  int scans_left_out = 0;             // scans the output could not place: their points count as unassigned
 };
 
 // The acceptance tolerances: a laser scanner's by default (axis 0.5 deg, position 0.5% of the
@@ -51,7 +52,9 @@ inline constexpr ProcessTolerances kDepthCameraTolerances{1.0, 0.01, 1.0, 0.95};
 ProcessTolerances widened(const ProcessTolerances& tolerances, double factor);
 bool meets(const ProcessScore& score, const ProcessTolerances& tolerances = {});
 
-// Reads SCAN_DIR/ground_truth.json and its scans, OUT_DIR/report.json and OUT_DIR/labels/.
+// Reads SCAN_DIR/ground_truth.json and its scans, OUT_DIR/report.json and OUT_DIR/labels/ (the
+// scans of report.json's input.scans; one it left out has no angle and its points count as
+// unassigned, so a result that drops scans is scored, not taken for no result).
 // Throws std::runtime_error naming the file when one is missing or does not parse.
 ProcessScore score_process_output(const std::string& scan_dir, const std::string& out_dir);
 
