@@ -208,6 +208,12 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
     return {"no joint motion: a rigid motion explains the part poses as well as any joint "
             "(the moving part turns by " + fmt(joint.angle_range_deg) +
             " deg over the scans, pose noise " + fmt(joint.rotation_noise_deg) + " deg)"};
+  // One relative motion is always some screw: a pitch that tests significant from two scans
+  // is as often a failed part tracking as a screw joint (the dishwasher at 0 and -60 deg gave
+  // a wrong helical joint in 3 of 10 seeds), and nothing else checks it.
+  if (order.size() == 2 && joint.type == "helical")
+    return {"two scans give a helical joint: one relative motion is always some screw, and a part tracking "
+            "that failed gives one as readily as a screw joint; three or more scans tell them apart", true};
   if (!translates && joint.angle_range_deg < no_motion_deg)
     return {"no joint motion: the moving part turns by " + fmt(joint.angle_range_deg) +
             " deg over the scans (at least " + fmt(no_motion_deg) + " deg needed)"};
@@ -522,6 +528,35 @@ std::vector<int> other_chain_roots(int n, int reference) {
   return roots;
 }
 
+// Scans that hold fewer than kMinScanPoints points off their background planes (a view of the
+// floor or a wall alone) are left out with a warning, as unreadable ones are; InputError when
+// fewer than 2 remain or the reference is one of them.
+void drop_background_only_scans(std::vector<Scan>* scans, std::vector<PointCloud>* input_clouds,
+                                std::vector<std::vector<std::uint8_t>>* background, int* reference, Report* report,
+                                const Progress& progress) {
+  std::string dropped;
+  const std::string reference_file = (*scans)[*reference].file;
+  for (std::size_t i = scans->size(); i-- > 0;) {
+    if ((*scans)[i].cloud.size() >= kMinScanPoints) continue;
+    if (static_cast<int>(i) == *reference)
+      throw InputError(located(reference_file, 0, "the reference scan holds only " +
+                                                      std::to_string((*scans)[i].cloud.size()) +
+                                                      " points off the background planes (floor, table, wall)"));
+    dropped = (*scans)[i].file + (dropped.empty() ? "" : ", ") + dropped;
+    scans->erase(scans->begin() + i);
+    input_clouds->erase(input_clouds->begin() + i);
+    background->erase(background->begin() + i);
+    if (static_cast<int>(i) < *reference) --*reference;
+  }
+  if (dropped.empty()) return;
+  if (scans->size() < 2)
+    throw InputError(located(report->folder, 0, "need at least 2 scans with points off the background planes "
+                                                "(floor, table, wall); only background in " + dropped));
+  const std::string w = "skipped scans with only background planes (floor, table, wall) in view: " + dropped;
+  progress.warn(w);
+  report->warnings.push_back(w);
+}
+
 // Each labelled scan given back its background points (background.hpp): base where they stay
 // with the base, unassigned elsewhere, each scan's count and the moved ones in the report.
 void label_background(const std::vector<Scan>& all_scans, const std::vector<PointCloud>& input_clouds,
@@ -584,7 +619,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     all_scans[i].file = folder.files[i];
     all_scans[i].cloud = std::move(folder.clouds[i]);
   }
-  const int reference = folder.reference;
+  int reference = folder.reference;
 
   // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
   progress.report("geometry", "normals and point spacing of " + std::to_string(all_scans.size()) + " scans");
@@ -614,10 +649,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     input_clouds[i] = all_scans[i].cloud;
     background[i] = remove_background(&all_scans[i]);
   });
-  for (std::size_t i = 0; i < all_scans.size(); ++i)
-    if (all_scans[i].cloud.size() < kMinScanPoints)
-      throw InputError(located(all_scans[i].file, 0, "only " + std::to_string(all_scans[i].cloud.size()) +
-                                                         " points off the background planes (floor, table, wall)"));
+  drop_background_only_scans(&all_scans, &input_clouds, &background, &reference, &report, progress);
 
   // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
   // roots (other_chain_roots) until one does not.

@@ -94,9 +94,11 @@ ProcessScore score_process_output(const std::string& scan_dir, const std::string
     score.position_error = (d - d.dot(axis) * axis).norm();
     score.position_error_fraction = score.object_diagonal > 0 ? score.position_error / score.object_diagonal : 0.0;
   }
-  const json& sigma = joint.at("uncertainty");
-  score.axis_sigma_deg = sigma.at("axis_deg").get<double>();
-  score.point_sigma = sigma.at("point").get<double>();
+  if (joint.contains("uncertainty")) {
+    const json& sigma = joint.at("uncertainty");
+    if (sigma.value("axis_deg", json()).is_number()) score.axis_sigma_deg = sigma.at("axis_deg").get<double>();
+    if (sigma.value("point", json()).is_number()) score.point_sigma = sigma.at("point").get<double>();
+  }
 
   const double sign = (axis.dot(true_axis) > 0 ? 1.0 : -1.0) * (score.parts_swapped ? -1.0 : 1.0);
   std::map<std::string, const json*> estimated;

@@ -98,8 +98,9 @@ TriangleMesh support_square(const ArticulatedObject& object, const ObjectExtent&
 }
 
 // The room's walls (see ScanPlan::walls): rectangles standing on the floor, `reach` wide on
-// either side and `reach` high.
-TriangleMesh room_walls(const ArticulatedObject& object, const ObjectExtent& extent, double reach) {
+// either side and `reach` high, one behind the object and one `side` from its centre to the
+// sensor's right.
+TriangleMesh room_walls(const ArticulatedObject& object, const ObjectExtent& extent, double reach, double side) {
   const Eigen::Vector3d& up = object.up;
   Eigen::Vector3d towards_sensor = object.view_direction - object.view_direction.dot(up) * up;
   if (towards_sensor.norm() < 1e-6) towards_sensor = any_perpendicular(up);
@@ -117,7 +118,7 @@ TriangleMesh room_walls(const ArticulatedObject& object, const ObjectExtent& ext
     append(walls, w);
   };
   add_wall(foot - 1.5 * extent.radius * towards_sensor, right);
-  add_wall(foot + 1.5 * extent.radius * right, towards_sensor);
+  add_wall(foot + side * right, towards_sensor);
   return walls;
 }
 
@@ -210,7 +211,12 @@ ScanSession simulate_session(const ArticulatedObject& object, const SensorSetup&
   const double room_reach = 2.0 * (setup.distance + extent.radius);
   TriangleMesh background = plan.table ? support_square(object, extent, 2.0 * extent.radius) : TriangleMesh();
   if (plan.floor) append(background, support_square(object, extent, room_reach));
-  if (plan.walls) append(background, room_walls(object, extent, room_reach));
+  // The side wall 1.5 bounding radii to the right, and beyond where a hand-held sensor goes
+  // (up to 1.1 x the distance, turned by up to handheld_deg about the up direction): a sensor
+  // behind it would see nothing of the object.
+  const double side_wall = 1.5 * extent.radius +
+                           (plan.handheld ? 1.1 * setup.distance * std::sin(plan.handheld_deg * kDeg) : 0.0);
+  if (plan.walls) append(background, room_walls(object, extent, room_reach, side_wall));
 
   for (std::size_t i = 0; i < plan.joint_values.size(); ++i) {
     SimulatedScan scan;
