@@ -198,7 +198,7 @@ int run_montecarlo(int argc, char** argv) {
   if (names.empty()) throw UsageError("--methods: empty list");
   for (const auto& name : names) {
     if (name == "crlb" && !gaussian) {
-      paper_crlb = true;  // the rotation-only bound of docs/method.md#error-bound, closed form
+      paper_crlb = true;  // the rotation-only bound of docs/estimator.md#error-bound, closed form
       continue;
     }
     bool found = false;

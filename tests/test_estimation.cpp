@@ -174,7 +174,7 @@ TEST(PaperEstimator, NoisyResultIsInvariantExceptForCentersWhenAsOriginMoves) {
 }
 
 TEST(PaperEstimator, RotationNoiseReachesTheCentersThroughTheLeverArm) {
-  // Far part frames leak rotation noise into the centers (docs/method.md#the-monte-carlo-study).
+  // Far part frames leak rotation noise into the centers (docs/estimator.md#the-monte-carlo-study).
   // Same trials, A's origin moved 500 mm away: the center error grows, the axis error does not change.
   MonteCarloProtocol protocol;
   FrameChange far;

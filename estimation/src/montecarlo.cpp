@@ -24,7 +24,7 @@ const char* const kMonteCarloProtocolNotes =
     "     * center = distance from the estimated center to the true axis line in the same\n"
     "     part's frame (mm), since any point of the axis is a valid center.\n"
     "  Every trial has its own seed derived from (--seed, range, N, trial): results do not\n"
-    "  depend on the number of threads. crlb = the axis error bound (docs/method.md) as an RMS,\n"
+    "  depend on the number of threads. crlb = the axis error bound (docs/estimator.md) as an RMS,\n"
     "  sqrt(2 sigma^2 / (N (1 - Rbar^2))), sigma^2 = (5 deg)^2 / 9, Rbar = sin(T/2) / (T/2).";
 
 namespace {

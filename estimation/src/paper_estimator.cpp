@@ -157,7 +157,7 @@ EstimateUncertainty estimate_uncertainty(const std::vector<RigidPose>& corrected
   u.rotation_noise_deg = sigma * kRadToDeg;
   u.translation_noise = sigma_t;
 
-  // Axis: the bound 2 sigma^2 / (N (1 - Rbar^2)) (docs/method.md#error-bound) with the observed
+  // Axis: the bound 2 sigma^2 / (N (1 - Rbar^2)) (docs/estimator.md#error-bound) with the observed
   // spread, 1 - Rbar^2.
   const double rbar = n > 0 ? std::abs(resultant) / n : 0.0;
   const double spread = 1.0 - rbar * rbar;

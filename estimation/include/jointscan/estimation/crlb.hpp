@@ -26,7 +26,7 @@ struct RevoluteBound {
 RevoluteBound revolute_crlb_se3(const RevoluteJoint& truth, const std::vector<double>& angles_rad,
                                 const NoiseLevel& noise);
 
-// The rotation-only bound (docs/method.md#error-bound) for the observed joint angles:
+// The rotation-only bound (docs/estimator.md#error-bound) for the observed joint angles:
 // E|d la|^2 >= 2 sigma_r^2 / (N (1 - Rbar^2)), Rbar = |mean_i exp(i phi_i)| (both axes; degrees).
 double revolute_axis_crlb_rotation_only_deg(const std::vector<double>& angles_rad,
                                             double sigma_rotation_rad);

@@ -1,5 +1,5 @@
 #pragma once
-// The simulation study of the paper's section 4.2 (docs/method.md#the-monte-carlo-study):
+// The simulation study of the paper's section 4.2 (docs/estimator.md#the-monte-carlo-study):
 // random joints, noise-free pose sequences, the paper's noise, estimation, comparison with the
 // truth; `trials` times for each condition (rotation range x sample count). Shared by
 // `jointscan montecarlo` and the tests.
@@ -119,7 +119,7 @@ std::vector<MonteCarloRow> run_montecarlo(const MonteCarloProtocol& protocol,
                                           const std::vector<MonteCarloMethod>& methods,
                                           int threads = 0);
 
-// Method "crlb": the bound of docs/method.md#error-bound as an RMS axis error (deg), sd 0, for axis_A and
+// Method "crlb": the bound of docs/estimator.md#error-bound as an RMS axis error (deg), sd 0, for axis_A and
 // axis_B: sqrt(2 sigma^2 / (N (1 - Rbar^2))), sigma^2 = E[dtheta^2] / 3 = max_rotation^2 / 9
 // (per-axis variance of the paper's rotation noise), Rbar = sin(T/2) / (T/2).
 std::vector<MonteCarloRow> crlb_rows(const MonteCarloProtocol& protocol);

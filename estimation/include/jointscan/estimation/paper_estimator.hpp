@@ -1,5 +1,5 @@
 #pragma once
-// The paper's revolute-joint estimator (Takamatsu et al.; docs/method.md#the-papers-estimator), step by step.
+// The paper's revolute-joint estimator (Takamatsu et al.; docs/estimator.md#the-papers-estimator), step by step.
 // Input: poses q_i = B_from_A (p_B = R_i p_A + t_i), the pose of part A seen from part B.
 //
 //   axis     la, lb minimise (9) sum_i (1 - lb^T R_i la). Closed form: (9) = N - lb^T M la with
@@ -17,7 +17,7 @@
 // Frames: the results transform exactly with any change of B's frame and any rotation of A's
 // frame. The correction rotates A about A's own origin (the paper leaves t_i as it is), so with
 // noisy poses a translation of A's frame changes the centers: rotation noise reaches them
-// through the lever arm from A's origin to the axis (docs/method.md#the-monte-carlo-study); the
+// through the lever arm from A's origin to the axis (docs/estimator.md#the-monte-carlo-study); the
 // axis does not change.
 //
 // Sign convention: (la, lb) and (-la, -lb) are the same joint; the sign is chosen so that the
@@ -119,7 +119,7 @@ struct EstimateUncertainty {
   // and per-coordinate translation noise sigma_t = sqrt(sum |r_i|^2 / (3N - 5)).
   double rotation_noise_deg = 0;
   double translation_noise = 0;
-  // Axis: RMS angular error of la (and of lb) by the bound of docs/method.md#error-bound,
+  // Axis: RMS angular error of la (and of lb) by the bound of docs/estimator.md#error-bound,
   //   E|d la|^2 = 2 sigma^2 / (N (1 - Rbar^2)),
   // with Rbar = |mean_i exp(i phi_i)| computed from the observed joint angles phi_i (equal to
   // sin(T/2)/(T/2) for an even spread over T). Capped at 90 degrees.

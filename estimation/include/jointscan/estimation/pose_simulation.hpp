@@ -1,6 +1,6 @@
 #pragma once
 // Synthetic pose sequences of a revolute joint with the noise model of the paper's simulation
-// (section 4.2, docs/method.md#the-monte-carlo-study). Shared by the Monte Carlo study and the tests.
+// (section 4.2, docs/estimator.md#the-monte-carlo-study). Shared by the Monte Carlo study and the tests.
 #include <Eigen/Core>
 #include <random>
 #include <vector>

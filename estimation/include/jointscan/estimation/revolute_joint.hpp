@@ -1,5 +1,5 @@
 #pragma once
-// A revolute joint between two rigid parts A and B, in the notation of docs/method.md#setting-and-notation.
+// A revolute joint between two rigid parts A and B, in the notation of docs/estimator.md#setting-and-notation.
 // Observation i is the pose of A seen from B, q_i = (R_i, t_i): p_B = R_i p_A + t_i.
 // For the true joint, for all i:  (1) lb = R_i la   and   (2) cb = R_i ca + t_i.
 #include <Eigen/Core>
