@@ -7,10 +7,12 @@
 #include <sstream>
 
 #include "jointscan/estimation/pose_simulation.hpp"
+#include "json_helpers.hpp"
 #include "test_helpers.hpp"
 
 using namespace jointscan;
 using test::run_jointscan;
+using test::vec;
 
 namespace {
 
@@ -50,8 +52,6 @@ std::string xyzq_text(const std::vector<RigidPose>& poses) {
   }
   return os.str();
 }
-
-Eigen::Vector3d vec(const nlohmann::json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 
 }  // namespace
 

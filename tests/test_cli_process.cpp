@@ -12,21 +12,17 @@
 #include "jointscan/estimation/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/simulation/process_score.hpp"
+#include "json_helpers.hpp"
 #include "test_helpers.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using jointscan::test::read_json;
 using jointscan::test::run_jointscan;
+using jointscan::test::vec;
 using jointscan::test::TempDir;
 using nlohmann::json;
-
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return json::parse(in);
-}
-
-Eigen::Vector3d vec(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 
 // testdata/pliers (the paper's ~30 deg case, object moved between scans) and one `process`
 // run over it, shared by the tests of this fixture.

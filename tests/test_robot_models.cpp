@@ -14,19 +14,17 @@
 #include <nlohmann/json.hpp>
 
 #include "jointscan/io/ply.hpp"
+#include "json_helpers.hpp"
 #include "test_helpers.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using jointscan::test::read_json;
 using jointscan::test::run_jointscan;
+using jointscan::test::vec;
 using jointscan::test::TempDir;
 using nlohmann::json;
-
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return json::parse(in);
-}
 
 Eigen::Isometry3d pose_of(const json& rows) {
   Eigen::Isometry3d T;
@@ -34,8 +32,6 @@ Eigen::Isometry3d pose_of(const json& rows) {
     for (int c = 0; c < 4; ++c) T.matrix()(r, c) = rows[r][c].get<double>();
   return T;
 }
-
-Eigen::Vector3d vec(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 
 double metres_per(const std::string& units) { return units == "mm" ? 1e-3 : units == "cm" ? 1e-2 : 1.0; }
 
