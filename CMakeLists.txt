@@ -28,7 +28,8 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search features registra
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
-# Dependencies point one way: apps -> pipeline -> segmentation -> registration -> io/estimation.
+# Dependencies point one way: apps -> pipeline -> segmentation -> registration -> io/estimation -> core.
+add_subdirectory(core)
 add_subdirectory(estimation)
 add_subdirectory(io)
 add_subdirectory(registration)

@@ -31,7 +31,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/registration/robust_icp.hpp"

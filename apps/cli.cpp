@@ -7,7 +7,7 @@
 #include <sstream>
 #include <utility>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan::cli {
 

@@ -8,7 +8,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/estimation/model_selection.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
 #include "jointscan/estimation/pose_io.hpp"

@@ -5,7 +5,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/pipeline/model_export.hpp"
 

@@ -9,7 +9,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/estimation/joint_models.hpp"
 #include "jointscan/estimation/montecarlo.hpp"
 

@@ -17,9 +17,9 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/json_eigen.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
 #include "jointscan/registration/local_geometry.hpp"

@@ -10,7 +10,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/simulation/real_scan_session.hpp"
 #include "jointscan/simulation/scan_session.hpp"
 #include "jointscan/simulation/urdf_object.hpp"

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "commands.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace {
 

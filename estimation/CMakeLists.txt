@@ -1,6 +1,5 @@
 # Poses -> joint. Eigen and Ceres only: this library knows nothing of point clouds.
 add_library(jointscan_estimation
-  src/rotation.cpp
   src/paper_estimator.cpp
   src/pose_io.cpp
   src/pose_simulation.cpp
@@ -13,4 +12,4 @@ add_library(jointscan_estimation
   src/two_pose_joint.cpp
 )
 target_include_directories(jointscan_estimation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(jointscan_estimation PUBLIC Eigen3::Eigen Ceres::ceres PRIVATE Threads::Threads)
+target_link_libraries(jointscan_estimation PUBLIC jointscan_core Eigen3::Eigen Ceres::ceres)

@@ -5,4 +5,4 @@ add_library(jointscan_io
   src/ply.cpp
 )
 target_include_directories(jointscan_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(jointscan_io PUBLIC jointscan_estimation Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(jointscan_io PUBLIC jointscan_core Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -9,7 +9,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/simulation/process_score.hpp"
 #include "json_helpers.hpp"

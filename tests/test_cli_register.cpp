@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "test_helpers.hpp"
 

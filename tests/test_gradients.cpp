@@ -14,7 +14,7 @@
 #include "cost_functions.hpp"
 #include "icp_jacobians.hpp"
 #include "joint_refinement_residuals.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/se3_residual.hpp"
 
 namespace jointscan {

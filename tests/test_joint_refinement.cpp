@@ -8,7 +8,7 @@
 #include <random>
 #include <tuple>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/se3_residual.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/registration/local_geometry.hpp"

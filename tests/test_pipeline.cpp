@@ -6,7 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/pipeline/mesh.hpp"
 #include "jointscan/pipeline/model_export.hpp"

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 #include "test_helpers.hpp"
 

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/estimation/pose_io.hpp"
 #include "test_helpers.hpp"
 

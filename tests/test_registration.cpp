@@ -12,8 +12,8 @@
 #include <random>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
 #include "jointscan/registration/local_geometry.hpp"

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 using namespace jointscan;
 

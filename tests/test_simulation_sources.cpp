@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/simulation/real_scan_session.hpp"
 #include "jointscan/simulation/urdf_object.hpp"

@@ -9,7 +9,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/se3_residual.hpp"
 
 namespace jointscan::cost_functions {
@@ -33,13 +33,6 @@ class AxisResidual final : public ceres::SizedCostFunction<3, 3, 3> {
  private:
   Eigen::Matrix3d R_;
 };
-
-// Two unit vectors completing unit v to an orthonormal basis.
-inline void perpendicular_basis(const Eigen::Vector3d& v, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  const Eigen::Vector3d seed = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  *e1 = v.cross(seed).normalized();
-  *e2 = v.cross(*e1);
-}
 
 // Parameters are offsets from an anchor re-set before every solve (so they stay small and the
 // parameterisation regular): la = normalize(la0 + E p), Q = Q0 exp([E q]x) (E: basis

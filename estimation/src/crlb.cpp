@@ -4,19 +4,13 @@
 #include <cmath>
 #include <complex>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr int kGlobals = 9;  // la (2), lb (2), ca perpendicular (2), cb (3)
-
-void basis(const Eigen::Vector3d& v, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  const Eigen::Vector3d seed = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  *e1 = v.cross(seed).normalized();
-  *e2 = v.cross(*e1);
-}
 
 }  // namespace
 
@@ -34,8 +28,8 @@ RevoluteBound revolute_crlb_se3(const RevoluteJoint& truth, const std::vector<do
   const Eigen::Vector3d cb = truth.center_b + slide * truth.axis_b;
 
   Eigen::Vector3d a1, a2, b1, b2;
-  basis(truth.axis_a, &a1, &a2);
-  basis(truth.axis_b, &b1, &b2);
+  perpendicular_basis(truth.axis_a, &a1, &a2);
+  perpendicular_basis(truth.axis_b, &b1, &b2);
   const double length = 1.0 + ca.norm() + cb.norm();
   // Model pose for globals g (offsets from the truth) and joint angle phi.
   const auto pose = [&](const Eigen::Matrix<double, kGlobals, 1>& g, double phi) {

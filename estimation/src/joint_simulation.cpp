@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 namespace {

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <atomic>
-#include <functional>
 #include <limits>
-#include <thread>
+
+#include "jointscan/core/parallel.hpp"
 
 namespace jointscan {
 
@@ -35,20 +34,6 @@ constexpr double kScoringChi2Tolerance = 0.1;
 
 // |z| of the REML score test above which a maximal type rejects the shared noise.
 constexpr double kNoiseRejection = 3.0;
-
-// Runs job(k) for k = 0 .. count-1 on `threads` threads (0: all cores).
-void parallel_for(int count, int threads, const std::function<void(int)>& job) {
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int n = std::min(count, threads > 0 ? threads : cores);
-  std::atomic<int> next{0};
-  const auto work = [&]() {
-    for (int k = next++; k < count; k = next++) job(k);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-}
 
 // misfit(S) / L of model_selection.hpp for every candidate, on the inliers of `reference`.
 std::vector<double> relative_misfits(const std::vector<JointFit>& candidates, const std::vector<RigidPose>& poses,

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
-#include <thread>
 
+#include "jointscan/core/parallel.hpp"
 #include "jointscan/estimation/crlb.hpp"
 #include "jointscan/estimation/joint_simulation.hpp"
 #include "jointscan/estimation/model_selection.hpp"
@@ -154,21 +154,14 @@ std::vector<MonteCarloRow> run_montecarlo(const MonteCarloProtocol& protocol,
   const std::size_t n_methods = methods.size();
   // errors[(job * n_methods + method) * 4 + param]; each job writes only its own slots.
   std::vector<double> errors(n_jobs * n_methods * 4, 0.0);
-  auto work = [&](std::size_t first, std::size_t stride) {
-    for (std::size_t job = first; job < n_jobs; job += stride) {
-      const Condition& c = conditions[job / trials];
-      const SimulatedTrial t = simulate_trial(protocol, c.range_deg, c.samples, job % trials);
-      for (std::size_t m = 0; m < n_methods; ++m) {
-        const auto err = methods[m].bound ? methods[m].bound(t) : joint_errors(methods[m].estimate(t.poses), t.truth);
-        std::copy(err.begin(), err.end(), errors.begin() + (job * n_methods + m) * 4);
-      }
+  parallel_for(static_cast<int>(n_jobs), threads, [&](int job) {
+    const Condition& c = conditions[job / trials];
+    const SimulatedTrial t = simulate_trial(protocol, c.range_deg, c.samples, job % trials);
+    for (std::size_t m = 0; m < n_methods; ++m) {
+      const auto err = methods[m].bound ? methods[m].bound(t) : joint_errors(methods[m].estimate(t.poses), t.truth);
+      std::copy(err.begin(), err.end(), errors.begin() + (job * n_methods + m) * 4);
     }
-  };
-  const int n_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int k = 1; k < n_threads; ++k) pool.emplace_back(work, k, n_threads);
-  work(0, n_threads);
-  for (auto& th : pool) th.join();
+  });
 
   std::vector<MonteCarloRow> rows;
   for (std::size_t m = 0; m < n_methods; ++m)
@@ -219,18 +212,11 @@ std::vector<ClassificationRow> run_classification(const MonteCarloProtocol& prot
   std::vector<int> selected(n_jobs, 0);  // each job writes its own slot
   JointSelectionOptions selection_options;
   selection_options.threads = 1;  // the trials already run in parallel
-  auto work = [&](std::size_t first, std::size_t stride) {
-    for (std::size_t job = first; job < n_jobs; job += stride) {
-      const ClassificationRow& c = rows[job / trials];
-      const SimulatedTrial t = simulate_trial(protocol, c.range_deg, c.samples, job % trials);
-      selected[job] = static_cast<int>(select_joint_type(t.poses, selection_options).best().type);
-    }
-  };
-  const int n_threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (int k = 1; k < n_threads; ++k) pool.emplace_back(work, k, n_threads);
-  work(0, n_threads);
-  for (auto& th : pool) th.join();
+  parallel_for(static_cast<int>(n_jobs), threads, [&](int job) {
+    const ClassificationRow& c = rows[job / trials];
+    const SimulatedTrial t = simulate_trial(protocol, c.range_deg, c.samples, job % trials);
+    selected[job] = static_cast<int>(select_joint_type(t.poses, selection_options).best().type);
+  });
   for (std::size_t job = 0; job < n_jobs; ++job) ++rows[job / trials].counts[selected[job]];
   return rows;
 }

@@ -30,12 +30,6 @@ Eigen::Matrix3d sum_of_rotations(const std::vector<RigidPose>& poses) {
   return M;
 }
 
-// A unit vector perpendicular to unit v.
-Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& v) {
-  const Eigen::Vector3d e = std::abs(v.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  return v.cross(e).normalized();
-}
-
 // Signed angle of the rotation R about unit axis (R must fix the axis), radians in (-pi, pi];
 // u is any unit vector perpendicular to the axis.
 double signed_angle_about(const Eigen::Matrix3d& R, const Eigen::Vector3d& axis,

@@ -10,8 +10,8 @@
 #include <map>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
-#include "jointscan/input_file.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/input_file.hpp"
 
 namespace jointscan {
 namespace {

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan {
 

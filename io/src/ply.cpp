@@ -18,8 +18,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "jointscan/errors.hpp"
-#include "jointscan/input_file.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/input_file.hpp"
 #include "jointscan/io/atomic_file.hpp"
 
 namespace jointscan {

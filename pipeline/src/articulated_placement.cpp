@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "jointscan/registration/prepared_target.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "jointscan/segmentation/view_depth_map.hpp"
 #include "part_alignment.hpp"
 #include "part_tracking.hpp"
@@ -139,7 +139,7 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
           for (int sign : {1, -1})
             hypotheses.push_back(Eigen::Translation3d(sign * k * match_distance * directions.col(d)) * base[i]);
       std::vector<Placement> placements(hypotheses.size());
-      segmentation::parallel_for(static_cast<int>(hypotheses.size()), threads, [&](int h) {
+      parallel_for(static_cast<int>(hypotheses.size()), threads, [&](int h) {
         placements[h] = best_joint_value(scored[i], models, joint, hypotheses[h], phi, match_distance);
       });
       const Placement current = placements[0];

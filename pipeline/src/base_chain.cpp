@@ -1,7 +1,7 @@
 #include "base_chain.hpp"
 
-#include "jointscan/errors.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "part_alignment.hpp"
 
 namespace jointscan::pipeline {
@@ -25,7 +25,7 @@ BaseChain align_base_chain(const std::vector<Scan>& scans, int r /* the root */,
   // put back near its place each time, so that neighbours lie further apart than either
   // lies from the reference.
   std::vector<Fit> links(n), direct(n);
-  segmentation::parallel_for(static_cast<int>(order.size()), threads, [&](int o) {
+  parallel_for(static_cast<int>(order.size()), threads, [&](int o) {
     const int i = order[o];
     progress.scan("align", i, n, scans[i].file);
     links[i] = link(i, towards_reference(i, r));

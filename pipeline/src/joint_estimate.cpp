@@ -8,7 +8,7 @@
 
 #include "jointscan/estimation/model_selection.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
-#include "jointscan/estimation/se3_residual.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/two_pose_joint.hpp"
 
 namespace jointscan::pipeline {

@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <unordered_map>
 
-#include "jointscan/estimation/rotation.hpp"
-#include "jointscan/estimation/se3_residual.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "joint_refinement_residuals.hpp"
 
 namespace jointscan::pipeline {
@@ -206,7 +206,7 @@ NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_mat
   };
   std::vector<std::vector<PairSums>> sums(n, std::vector<PairSums>(2 * n));  // [i][2 j + moving]
   std::vector<double> cost(n, 0.0);
-  segmentation::parallel_for(n, threads, [&](int i) {
+  parallel_for(n, threads, [&](int i) {
     PairJacobian J = PairJacobian::Zero();
     for (const bool moving_part : {false, true})
       for (const Match& m : moving_part ? moving_matches[i] : base_matches[i]) {
@@ -326,7 +326,7 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
     std::vector<std::vector<Match>> base_matches(n), moving_matches(n);
     const PartGrid base_grid(base_clouds, *T_base, options.match_distance);
     const PartGrid moving_grid(moving_clouds, *T_moving, options.match_distance);
-    segmentation::parallel_for(n, options.threads, [&](int i) {
+    parallel_for(n, options.threads, [&](int i) {
       base_matches[i] = matches(base_clouds, i, base_grid, *T_base, *T_base);
       moving_matches[i] = matches(moving_clouds, i, moving_grid, *T_moving, T_moving_kept);
     });
@@ -414,7 +414,7 @@ std::vector<PartPoseUncertainty> part_pose_uncertainties(const std::vector<PartS
   if (!(options.match_distance > 0)) return out;
   const PartGrid base_grid(base_clouds, T_ref_from_base, options.match_distance);
   const PartGrid moving_grid(moving_clouds, T_ref_from_moving, options.match_distance);
-  segmentation::parallel_for(n, options.threads, [&](int i) {
+  parallel_for(n, options.threads, [&](int i) {
     if (i == reference) return;
     out[i].base = pose_uncertainty(matches(base_clouds, i, base_grid, T_ref_from_base, T_ref_from_base),
                                    options.residual_scale, options.match_distance);

@@ -6,7 +6,7 @@
 #include <Eigen/Geometry>
 #include <vector>
 
-#include "jointscan/estimation/se3_residual.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 
 namespace jointscan::pipeline::refinement {
@@ -20,10 +20,7 @@ struct Match {
 
 // Exp(delta) T: a left update (rotation vector, translation) applied to a pose.
 inline Eigen::Isometry3d updated(const Eigen::Matrix<double, 6, 1>& delta, const Eigen::Isometry3d& T) {
-  Eigen::Isometry3d update = Eigen::Isometry3d::Identity();
-  update.linear() = so3_exp(delta.head<3>());
-  update.translation() = delta.tail<3>();
-  return update * T;
+  return twist_to_pose(delta) * T;
 }
 
 // The values one round's solve moves: each scan's left updates U of its round poses (base;

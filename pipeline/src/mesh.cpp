@@ -4,7 +4,7 @@
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <cmath>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
 
 namespace jointscan::pipeline {

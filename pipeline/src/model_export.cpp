@@ -14,7 +14,7 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
 
 namespace jointscan::pipeline {

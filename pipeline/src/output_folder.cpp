@@ -7,7 +7,7 @@
 #include <optional>
 #include <set>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/atomic_file.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/pipeline/html_report.hpp"

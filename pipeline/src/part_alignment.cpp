@@ -7,7 +7,7 @@
 
 #include "jointscan/registration/global_alignment.hpp"
 #include "jointscan/registration/robust_icp.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "scan_points.hpp"
 
 namespace jointscan::pipeline {
@@ -155,7 +155,7 @@ Fit best_registration(const PointCloud& source, double source_noise, const Prepa
   };
   const double incoming = best.score;
   std::vector<Fit> fits(starts.size());
-  segmentation::parallel_for(static_cast<int>(starts.size()), threads, [&](int k) { fits[k] = run(starts[k]); });
+  parallel_for(static_cast<int>(starts.size()), threads, [&](int k) { fits[k] = run(starts[k]); });
   for (const Fit& fit : fits)
     if (fit.score > best.score) best = fit;
   if (best.score > incoming) {

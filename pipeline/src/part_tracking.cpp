@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "part_alignment.hpp"
 
 namespace jointscan::pipeline {
@@ -91,7 +91,7 @@ void refine_part_poses(const std::vector<Scan>& scans, const ScanLabels& labels,
   const int n = static_cast<int>(scans.size());
   const std::vector<PointCloud> parts = part_subsamples(scans, labels, part);
   std::vector<Eigen::Isometry3d> refined = *T_ref_from_scan;
-  segmentation::parallel_for(n, threads, [&](int i) {
+  parallel_for(n, threads, [&](int i) {
     if (parts[i].size() < kMinScanPoints) return;
     const PointCloud model = leave_one_out_model(parts, *T_ref_from_scan, i);
     if (model.size() < kMinScanPoints) return;
@@ -108,7 +108,7 @@ PartFit part_fit(const std::vector<Scan>& scans, const ScanLabels& labels, std::
   const int n = static_cast<int>(scans.size());
   const std::vector<PointCloud> parts = part_subsamples(scans, labels, part);
   PartFit fit{std::vector<double>(n, 0.0), std::vector<double>(n, 0.0)};
-  segmentation::parallel_for(n, threads, [&](int i) {
+  parallel_for(n, threads, [&](int i) {
     const PointCloud model = leave_one_out_model(parts, T_ref_from_scan, i);
     if (parts[i].size() == 0 || model.size() < kMinScanPoints) return;
     const PreparedTarget target(model, target_options(1));

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <optional>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/pipeline/joint_estimate.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
 #include "jointscan/pipeline/mesh.hpp"
@@ -13,7 +13,7 @@
 #include "jointscan/pipeline/scan_folder.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/segmentation/motion_segmentation.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "articulated_placement.hpp"
 #include "background.hpp"
 #include "base_chain.hpp"
@@ -623,7 +623,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
 
   // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
   progress.report("geometry", "normals and point spacing of " + std::to_string(all_scans.size()) + " scans");
-  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+  parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
     Scan& s = all_scans[i];
     s.spacing = registration::estimate_point_spacing(s.cloud.points);
     const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
@@ -645,7 +645,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   progress.report("background", "floor, table and wall planes of " + std::to_string(all_scans.size()) + " scans");
   std::vector<PointCloud> input_clouds(all_scans.size());
   std::vector<std::vector<std::uint8_t>> background(all_scans.size());
-  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+  parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
     input_clouds[i] = all_scans[i].cloud;
     background[i] = remove_background(&all_scans[i]);
   });

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 
 namespace jointscan::pipeline {

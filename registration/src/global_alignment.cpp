@@ -10,10 +10,10 @@
 #include <map>
 #include <random>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/registration/local_geometry.hpp"
 #include "kd_tree.hpp"
-#include "parallel.hpp"
+#include "jointscan/core/parallel.hpp"
 
 namespace jointscan::registration {
 
@@ -124,7 +124,7 @@ void compute_fpfh(Keypoints* k, double radius, int threads) {
   std::vector<std::vector<int>> near;
   tree.within_radius(k->points, radius, &near, threads);
   std::vector<Histogram> spfh(n);
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(n), threads, [&](int begin, int end, int) {
     for (int i = begin; i < end; ++i) {
       spfh[i].fill(0);
       const float increment = 100.0f / std::max<std::size_t>(1, near[i].size() - 1);
@@ -135,7 +135,7 @@ void compute_fpfh(Keypoints* k, double radius, int threads) {
     }
   });
   k->features.resize(n);
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(n), threads, [&](int begin, int end, int) {
     for (int i = begin; i < end; ++i) {
       Histogram h;
       h.fill(0);
@@ -177,7 +177,7 @@ std::vector<int> feature_matches(const Keypoints& source, const Keypoints& targe
   const int n = static_cast<int>(source.features.size());
   std::vector<int> matches(static_cast<std::size_t>(n) * m);
   std::vector<float> d2(matches.size());
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(n), threads, [&](int begin, int end, int) {
     flann::Matrix<float> q(sdata.data() + dim * begin, end - begin, dim);
     flann::Matrix<int> idx(matches.data() + m * begin, end - begin, m);
     flann::Matrix<float> dist(d2.data() + m * begin, end - begin, m);

@@ -166,7 +166,7 @@ void KdTree::nearest_within(const std::vector<Eigen::Vector3d>& queries, double 
   index->resize(queries.size());
   squared_distance->resize(queries.size());
   const float r2 = static_cast<float>(radius * radius);
-  parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(static_cast<int>(queries.size())), threads, [&](int begin, int end, int) {
     for (int i = begin; i < end; ++i) {
       NearestWithin results{r2};
       search(to_float3(queries[i]), results);
@@ -181,7 +181,7 @@ void KdTree::within_radius(const std::vector<Eigen::Vector3d>& queries, double r
                            std::vector<std::vector<int>>* index, int threads) const {
   index->assign(queries.size(), {});
   const float r2 = static_cast<float>(radius * radius);
-  parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(static_cast<int>(queries.size())), threads, [&](int begin, int end, int) {
     for (int i = begin; i < end; ++i) {
       std::vector<int>& found = (*index)[i];
       AllWithin results{r2, &found};

@@ -16,7 +16,7 @@
 #include <limits>
 #include <vector>
 
-#include "parallel.hpp"
+#include "jointscan/core/parallel.hpp"
 
 namespace jointscan::registration {
 
@@ -31,7 +31,7 @@ class KdTree {
            std::vector<float>* squared_distance, int threads) const {
     index->resize(queries.size() * k);
     squared_distance->resize(queries.size() * k);
-    parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
+    parallel_for_blocks(Blocks(static_cast<int>(queries.size())), threads, [&](int begin, int end, int) {
       for (int i = begin; i < end; ++i)
         knn(queries[i], k, index->data() + k * i, squared_distance->data() + k * i);
     });

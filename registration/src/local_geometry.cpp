@@ -6,7 +6,7 @@
 #include <stdexcept>
 
 #include "geometry_on_tree.hpp"
-#include "parallel.hpp"
+#include "jointscan/core/parallel.hpp"
 
 namespace jointscan::registration {
 
@@ -88,7 +88,7 @@ void fit_planes(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
   const int n = static_cast<int>(queries.size());
   normals->resize(n);
   boundary->resize(n);
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(n), threads, [&](int begin, int end, int) {
     PlaneFitter fitter(points, tree, k, viewpoint);
     for (int i = begin; i < end; ++i) {
       const PlaneFit f = fitter.fit(queries[i]);
@@ -134,7 +134,7 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
   if (k < 7) return 0.0;
   const std::vector<Eigen::Vector3d> queries = every_nth(points, max_samples);
   std::vector<double> rms(queries.size());
-  parallel_blocks(static_cast<int>(queries.size()), threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(static_cast<int>(queries.size())), threads, [&](int begin, int end, int) {
     std::vector<int> index(k);
     std::vector<float> d2(k);
     std::vector<Eigen::Vector3d> local(k);

@@ -6,7 +6,7 @@
 #include <memory>
 #include <utility>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "geometry_on_tree.hpp"
 
 namespace jointscan::registration {
@@ -106,7 +106,7 @@ double PreparedTarget::noise_sigma() const { return impl_->noise; }
 void PreparedTarget::surfaces_at(const std::vector<int>& indices, std::vector<Surface>* surfaces,
                                  int threads) const {
   surfaces->resize(indices.size());
-  parallel_blocks(static_cast<int>(indices.size()), threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(static_cast<int>(indices.size())), threads, [&](int begin, int end, int) {
     PlaneFitter fitter(impl_->points, impl_->tree, impl_->k, impl_->viewpoint);
     for (int i = begin; i < end; ++i)
       (*surfaces)[i] = indices[i] >= 0 ? impl_->surface_at(indices[i], &fitter) : Surface{};

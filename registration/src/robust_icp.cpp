@@ -8,9 +8,10 @@
 #include <random>
 
 #include "icp_jacobians.hpp"
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/parallel.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/registration/local_geometry.hpp"
-#include "parallel.hpp"
 
 namespace jointscan::registration {
 
@@ -114,10 +115,11 @@ bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget&
                 const Matches& m, const std::vector<double>& w, ResidualMetric metric,
                 int threads, Vector6d* twist) {
   const int n = static_cast<int>(moved.size());
-  std::vector<Matrix6d> A_part(threads, Matrix6d::Zero());
-  std::vector<Vector6d> b_part(threads, Vector6d::Zero());
+  const Blocks blocks(n);
+  std::vector<Matrix6d> A_part(blocks.count(), Matrix6d::Zero());
+  std::vector<Vector6d> b_part(blocks.count(), Vector6d::Zero());
   const auto& q = target.points();
-  parallel_blocks(n, threads, [&](int begin, int end, int t) {
+  parallel_for_blocks(blocks, threads, [&](int begin, int end, int t) {
     Matrix6d A = Matrix6d::Zero();
     Vector6d b = Vector6d::Zero();
     for (int i = begin; i < end; ++i) {
@@ -141,21 +143,12 @@ bool solve_step(const std::vector<Eigen::Vector3d>& moved, const PreparedTarget&
   });
   Matrix6d A = Matrix6d::Zero();
   Vector6d b = Vector6d::Zero();
-  for (int t = 0; t < threads; ++t) A += A_part[t], b += b_part[t];  // fixed order: deterministic
+  for (int t = 0; t < blocks.count(); ++t) A += A_part[t], b += b_part[t];  // block order: deterministic
   A = A.selfadjointView<Eigen::Upper>();
   // A tiny ridge keeps directions the geometry does not constrain (planes, cylinders) fixed.
   A.diagonal().array() += 1e-12 * A.trace() + 1e-300;
   *twist = A.ldlt().solve(b);
   return twist->allFinite();
-}
-
-Eigen::Isometry3d twist_to_pose(const Vector6d& twist) {
-  Eigen::Isometry3d dT = Eigen::Isometry3d::Identity();
-  const Eigen::Vector3d omega = twist.head<3>();
-  const double angle = omega.norm();
-  if (angle > 0) dT.linear() = Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
-  dT.translation() = twist.tail<3>();
-  return dT;
 }
 
 // The diagonal of the box around both point sets: a search radius beyond it is unbounded.
@@ -170,7 +163,7 @@ void transform(const std::vector<Eigen::Vector3d>& points, const std::vector<int
                const Eigen::Isometry3d& T, int threads, std::vector<Eigen::Vector3d>* out) {
   const int n = static_cast<int>(subset.size());
   out->resize(n);
-  parallel_blocks(n, threads, [&](int begin, int end, int) {
+  parallel_for_blocks(Blocks(n), threads, [&](int begin, int end, int) {
     for (int i = begin; i < end; ++i) (*out)[i] = T * points[subset[i]];
   });
 }

@@ -12,7 +12,7 @@
 #include "jointscan/io/point_cloud.hpp"
 #include "jointscan/registration/prepared_target.hpp"
 #include "jointscan/segmentation/graph_cut.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "jointscan/segmentation/view_depth_map.hpp"
 
 namespace jointscan::segmentation {

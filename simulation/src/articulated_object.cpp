@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
-#include "jointscan/input_file.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/input_file.hpp"
 
 namespace jointscan::sim {
 

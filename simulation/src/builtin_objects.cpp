@@ -2,7 +2,7 @@
 // z = 0, in its own units; the moving part is given at joint value 0.
 #include <cmath>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/simulation/articulated_object.hpp"
 
 namespace jointscan::sim {

@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
+#include "jointscan/core/parallel.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan::sim {
 
@@ -55,8 +56,8 @@ bool segment_blocked(const RayCaster& scene, const Eigen::Vector3d& from, const 
 // mean is 0 on an open surface and grows towards 1/2 and more in a concave corner.
 double multipath_share(const RayCaster& scene, const Eigen::Vector3d& hit, const Eigen::Vector3d& normal,
                        double radius) {
-  const Eigen::Vector3d helper = std::abs(normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d e1 = normal.cross(helper).normalized(), e2 = normal.cross(e1);
+  Eigen::Vector3d e1, e2;
+  perpendicular_basis(normal, &e1, &e2);
   const Eigen::Vector3d start = hit + 1e-6 * radius * normal;
   constexpr int kRays = 6;
   double share = 0.0;
@@ -68,7 +69,7 @@ double multipath_share(const RayCaster& scene, const Eigen::Vector3d& hit, const
   return share / kRays;
 }
 
-// Noise-free first hits for every pixel, rows split over threads.
+// Noise-free first hits for every pixel, a row at a time over the threads.
 std::vector<PixelHit> cast_all(const RayCaster& scene, const RigidPose& T_world_from_sensor,
                                const RangeSensor& sensor) {
   const PinholeCamera& cam = sensor.camera;
@@ -98,13 +99,7 @@ std::vector<PixelHit> cast_all(const RayCaster& scene, const RigidPose& T_world_
           p.multipath = multipath_share(scene, point, facing, e.tof.multipath_radius);
       }
   };
-  int threads = sensor.threads > 0 ? sensor.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, std::max(1, cam.height));
-  std::vector<std::thread> pool;
-  for (int k = 1; k < threads; ++k)
-    pool.emplace_back(cast_rows, cam.height * k / threads, cam.height * (k + 1) / threads);
-  cast_rows(0, cam.height / threads);
-  for (auto& t : pool) t.join();
+  parallel_for(cam.height, sensor.threads, [&](int row) { cast_rows(row, row + 1); });
   return hits;
 }
 

@@ -5,7 +5,7 @@
 #include <array>
 #include <limits>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan::sim {
 

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/json_eigen.hpp"
 #include "jointscan/io/ply.hpp"
 #include "scan_set_files.hpp"

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/estimation/pose_simulation.hpp"
 #include "jointscan/io/atomic_file.hpp"
 #include "jointscan/io/json_eigen.hpp"
@@ -21,12 +21,6 @@ constexpr double kDeg = M_PI / 180.0;
 
 RigidPose compose(const RigidPose& a, const RigidPose& b) { return {a.R * b.R, a.R * b.t + a.t}; }
 RigidPose inverse(const RigidPose& a) { return {a.R.transpose(), -a.R.transpose() * a.t}; }
-
-// A unit vector perpendicular to `n`.
-Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& n) {
-  const Eigen::Vector3d helper = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  return n.cross(helper).normalized();
-}
 
 // Sensor at `target` + distance * view direction, looking at `target`, image up = `up`.
 RigidPose sensor_placement(const Eigen::Vector3d& view_direction, const Eigen::Vector3d& object_up,

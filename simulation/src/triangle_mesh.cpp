@@ -5,7 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan::sim {
 

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <urdf_parser/urdf_parser.h>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan::sim {
 

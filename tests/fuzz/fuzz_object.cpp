@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/simulation/articulated_object.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 #include "jointscan/io/ply.hpp"
 
 namespace {

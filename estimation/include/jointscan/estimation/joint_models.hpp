@@ -35,7 +35,7 @@
 #include <vector>
 
 #include "jointscan/estimation/revolute_joint.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/se3_residual.hpp"
 
 namespace jointscan {

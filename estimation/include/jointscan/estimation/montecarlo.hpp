@@ -27,7 +27,7 @@
 #include "jointscan/estimation/joint_models.hpp"
 #include "jointscan/estimation/pose_simulation.hpp"
 #include "jointscan/estimation/revolute_joint.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 

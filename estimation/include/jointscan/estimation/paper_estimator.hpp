@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "jointscan/estimation/revolute_joint.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 

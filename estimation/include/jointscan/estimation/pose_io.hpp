@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 

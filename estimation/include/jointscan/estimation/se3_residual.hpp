@@ -15,6 +15,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "jointscan/core/rotation.hpp"
+
 namespace jointscan {
 
 // Per-axis rotation noise (radians) and per-coordinate translation noise (input units), and
@@ -31,21 +33,6 @@ struct NoiseLevel {
 // The matrix taking w = log(R_obs R_model^T) to the whitened rotation residual:
 // W R_obs^T / sigma_r.
 Eigen::Matrix3d rotation_whitening(const NoiseLevel& noise, const Eigen::Matrix3d& R_obs);
-
-// [v]x: the matrix of the cross product v x .
-Eigen::Matrix3d skew(const Eigen::Vector3d& v);
-
-// Rotation vector of R (log map of SO(3)), norm in [0, pi].
-Eigen::Vector3d so3_log(const Eigen::Matrix3d& R);
-
-// exp of a rotation vector.
-Eigen::Matrix3d so3_exp(const Eigen::Vector3d& v);
-
-// Right Jacobian of SO(3): exp(v + dv) = exp(v) exp(Jr(v) dv) to first order, and its inverse:
-//   Jr(v)    = I - (1 - cos a) / a^2 [v]x + (a - sin a) / a^3 [v]x^2,   a = |v|
-//   Jr^-1(v) = I + 1/2 [v]x + (1 / a^2 - (1 + cos a) / (2 a sin a)) [v]x^2
-Eigen::Matrix3d so3_right_jacobian(const Eigen::Vector3d& v);
-Eigen::Matrix3d so3_right_jacobian_inverse(const Eigen::Vector3d& v);
 
 // The whitened 6-vector r above.
 Eigen::Matrix<double, 6, 1> se3_residual(const Eigen::Matrix3d& R_obs, const Eigen::Vector3d& t_obs,

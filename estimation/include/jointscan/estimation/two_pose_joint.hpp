@@ -34,7 +34,7 @@
 #include <Eigen/Core>
 
 #include "jointscan/estimation/joint_models.hpp"
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 

@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 
 namespace jointscan {
 

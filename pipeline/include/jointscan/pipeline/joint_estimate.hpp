@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/two_pose_joint.hpp"
 
 namespace jointscan::pipeline {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "jointscan/estimation/rotation.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "jointscan/simulation/triangle_mesh.hpp"
 
 namespace jointscan::sim {

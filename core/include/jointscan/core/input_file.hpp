@@ -9,7 +9,7 @@
 #include <string>
 #include <system_error>
 
-#include "jointscan/errors.hpp"
+#include "jointscan/core/errors.hpp"
 
 namespace jointscan {
 
