@@ -503,7 +503,7 @@ int main(int argc, char** argv) {
     else if (a == "--verbose") verbose = true;
     else if (a == "--pcl-seeds" && i + 1 < argc) pcl_seeds = std::atoi(argv[++i]);
     else if (a == "--pcl-distance" && i + 1 < argc) pcl_distance_spacings = std::atof(argv[++i]);
-    else if (a == "--kernel" && i + 1 < argc) our_options.kernel = registration::parse_robust_kernel(argv[++i]);
+    else if (a == "--kernel" && i + 1 < argc) our_options.kernel = parse_robust_kernel(argv[++i]);
     else if (a == "--point-to-point") our_options.metric = registration::ResidualMetric::point_to_point;
     else if (a == "--points" && i + 1 < argc) our_options.max_iteration_points = std::atoi(argv[++i]);
     else if (a == "--pairs" && i + 1 < argc) pair_filter = argv[++i];

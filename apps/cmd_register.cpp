@@ -157,7 +157,7 @@ int run_register(int argc, char** argv) {
   if (coarse != "auto" && coarse != "on" && coarse != "off")
     throw UsageError("--coarse: '" + coarse + "' is not auto, on or off");
   try {
-    options.kernel = registration::parse_robust_kernel(kernel);
+    options.kernel = parse_robust_kernel(kernel);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--kernel: ") + e.what());
   }

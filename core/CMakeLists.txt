@@ -1,6 +1,7 @@
 # What every library uses, at the bottom of the dependency chain (docs/architecture.md): the
-# error types, the thread helper, rotations and rigid poses. Eigen and the standard library only.
+# error types, the thread helper, rotations and rigid poses, the robust kernels. Eigen and the standard library only.
 add_library(jointscan_core
+  src/robust_kernel.cpp
   src/rotation.cpp
 )
 target_include_directories(jointscan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -4,7 +4,6 @@
 # every `jointscan` start ~50 ms.
 add_library(jointscan_registration
   src/kd_tree.cpp
-  src/robust_kernel.cpp
   src/local_geometry.cpp
   src/prepared_target.cpp
   src/robust_icp.cpp

@@ -81,6 +81,24 @@ TEST(RobustKernel, WeightsHaveTheirDefiningValues) {
   EXPECT_THROW(parse_robust_kernel("l2"), std::invalid_argument);
 }
 
+// The Cauchy kernel's loss and weight at scale a: loss ~ r^2 for |r| << a, its derivative in r^2
+// is the weight (so IRLS with these weights minimises the loss), 1/2 at |r| = a; the ICP's
+// Cauchy weight is that kernel at a = c sigma.
+TEST(RobustKernel, CauchyWeightIsTheLossDerivativeAndHalfAtTheScale) {
+  const double a = 0.7;
+  const CauchyKernel cauchy(a);
+  EXPECT_NEAR(cauchy.loss(1e-8), 1e-8 - 1e-16 / (2 * a * a), 1e-22);  // r^2 - r^4 / (2 a^2) + ...
+  EXPECT_DOUBLE_EQ(cauchy.weight(a * a), 0.5);
+  for (double r : {0.1, 0.7, 2.0, 9.0}) {
+    const double s = r * r, h = 1e-6 * s;
+    const double derivative = (cauchy.loss(s + h) - cauchy.loss(s - h)) / (2 * h);
+    EXPECT_NEAR(derivative, cauchy.weight(s), 1e-8 * cauchy.weight(s)) << r;
+    EXPECT_LT(cauchy.loss(s), s) << r;
+    EXPECT_DOUBLE_EQ(robust_weight(RobustKernel::cauchy, r, a / kernel_constant(RobustKernel::cauchy)),
+                     cauchy.weight(s));
+  }
+}
+
 TEST(RobustKernel, MadScaleEstimatesGaussianSigmaDespiteOutliers) {
   std::mt19937 rng(5);
   std::normal_distribution<double> g(0, 0.7);

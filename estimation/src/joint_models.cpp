@@ -12,6 +12,7 @@
 #include <random>
 
 #include "cost_functions.hpp"
+#include "jointscan/core/robust_kernel.hpp"
 #include "jointscan/estimation/paper_estimator.hpp"
 
 namespace jointscan {
@@ -97,10 +98,11 @@ class Model {
 // and with the damped diagonal blocks A = H + lambda diag(H) (diagonal floored at 1e-6)
 //   S = A_gg - sum_i H_lg,i^T A_ll,i^-1 H_lg,i,   S dg = -g_g + sum_i H_lg,i^T A_ll,i^-1 g_l,i,
 //   dl_i = -A_ll,i^-1 (g_l,i + H_lg,i dg).
-// Robust: the Cauchy loss rho(s) = b log(1 + s / b) of s = |r_i|^2 (b = cauchy_scale), by
-// iteratively reweighted Gauss-Newton, w_i = rho'(s_i) = 1 / (1 + s_i / b) (the gradient is exact,
-// so the minimum is the loss's). The trust region follows Ceres's Levenberg-Marquardt: the step
-// quality q = actual / predicted cost decrease accepts a step above 1e-3 and then scales the
+// Robust: the Cauchy kernel (core/robust_kernel.hpp) of the whitened residual norm |r_i| at
+// scale a = kernel_scale (cauchy_scale below), by iteratively reweighted Gauss-Newton with
+// w_i = 1 / (1 + |r_i|^2 / a^2) (the gradient is exact, so the minimum is the loss's). The trust
+// region follows Ceres's Levenberg-Marquardt: the step quality q = actual / predicted cost
+// decrease accepts a step above 1e-3 and then scales the
 // radius 1/lambda by 1 / max(1/3, 1 - (2q - 1)^3), else divides it by v (doubling v).
 //
 // Every cost is chi^2 / 2 of whitened residuals, so an absolute tolerance has a fixed meaning: an
@@ -125,7 +127,7 @@ struct ArrowLayout {
 // row-major Jacobians of every global block then of its joint-variable block (Ceres's
 // CostFunction convention). Latent(i): pose i's joint-variable block.
 template <int Rows, int NG, int NL, class Evaluate, class Latent>
-void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double cauchy_b,
+void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double kernel_scale,
                  double chi2_tolerance, Evaluate evaluate, Latent latent) {
   static_assert(NL <= NG, "the joint-variable block's Jacobian uses the globals' buffer size");
   constexpr int kMaxIterations = 20;
@@ -141,8 +143,9 @@ void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>
   std::array<double*, NG> global_value;  // global column -> its value
   for (int b = 0, c = 0; b < num_blocks; ++b)
     for (int k = 0; k < layout.global_block_sizes[b]; ++k) global_value[c++] = layout.global_blocks[b] + k;
-  const auto weight = [&](double s) { return cauchy_b > 0 ? 1.0 / (1.0 + s / cauchy_b) : 1.0; };
-  const auto loss = [&](double s) { return cauchy_b > 0 ? cauchy_b * std::log1p(s / cauchy_b) : s; };
+  const CauchyKernel cauchy(kernel_scale);
+  const auto weight = [&](double s) { return kernel_scale > 0 ? cauchy.weight(s) : 1.0; };
+  const auto loss = [&](double s) { return kernel_scale > 0 ? cauchy.loss(s) : s; };
   const auto cost = [&]() {
     double c = 0;
     VecR residual;
@@ -248,18 +251,20 @@ void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>
 // globals held.
 template <int Rows, int NG, int NL, class Evaluate, class Latent>
 void solve_inliers_then_others(ArrowLayout<Rows, NG, NL> layout, const std::vector<bool>& active, bool robust,
-                               double cauchy_b, double chi2_tolerance, Evaluate evaluate, Latent latent) {
+                               double kernel_scale, double chi2_tolerance, Evaluate evaluate, Latent latent) {
   for (bool inliers : {true, false}) {
     std::vector<int> poses;
     for (std::size_t i = 0; i < active.size(); ++i)
       if (active[i] == inliers) poses.push_back(static_cast<int>(i));
     if (poses.empty()) continue;
     if (!inliers) layout.global_free.setZero();
-    solve_arrow(layout, poses, robust && inliers ? cauchy_b : 0.0, chi2_tolerance, evaluate, latent);
+    solve_arrow(layout, poses, robust && inliers ? kernel_scale : 0.0, chi2_tolerance, evaluate, latent);
   }
 }
 
-double cauchy_scale(JointType type) { return outlier_threshold(type); }
+// The Cauchy scale of the whitened residual norm: the outlier threshold's square root (the
+// threshold bounds |r_i|^2), so that an outlier's weight is at most 1/2.
+double cauchy_scale(JointType type) { return std::sqrt(outlier_threshold(type)); }
 
 // Gauss-Newton information of a fit with one residual block per pose (3 rotation rows, then
 // the translation rows), each depending on the shared globals and on the pose's own joint
@@ -372,8 +377,9 @@ class RigidPrismaticModel final : public Model {
     const int n = static_cast<int>(poses_.size());
     std::vector<double> w(n);
     for (int i = 0; i < n; ++i) w[i] = active[i] ? 1.0 : 0.0;
-    // Iteratively reweighted least squares for the Cauchy loss rho(s) = b log(1 + s / b):
-    // weight 1 / (1 + s / b) (a single pass when not robust).
+    // Iteratively reweighted least squares for the Cauchy kernel at cauchy_scale (a single pass
+    // when not robust).
+    const CauchyKernel cauchy(cauchy_scale(type_));
     for (int it = 0; it < (robust ? 20 : 1); ++it) {
       fit_weighted(w, noise.rotation_whitening_a);
       if (!robust) break;
@@ -384,7 +390,7 @@ class RigidPrismaticModel final : public Model {
         double t2;
         residual(i, &rot, &t2);
         const double s = (rotation_whitening(noise, poses_[i].R) * rot).squaredNorm() + t2 / sq(noise.translation);
-        const double wi = 1.0 / (1.0 + s / cauchy_scale(type_));
+        const double wi = cauchy.weight(s);
         change = std::max(change, std::abs(wi - w[i]));
         w[i] = wi;
       }

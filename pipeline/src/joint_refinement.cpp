@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <unordered_map>
 
-#include "jointscan/core/rotation.hpp"
-#include "jointscan/core/rotation.hpp"
 #include "jointscan/core/parallel.hpp"
+#include "jointscan/core/robust_kernel.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "joint_refinement_residuals.hpp"
 
 namespace jointscan::pipeline {
@@ -179,9 +179,9 @@ struct Unknowns {
   }
 };
 
-// The robust cost (1/2) sum rho(r^2) of a state, rho(s) = b log(1 + s / b) (Cauchy, b the
-// residual scale squared), its gradient g and the Gauss-Newton matrix H of its iteratively
-// reweighted least squares: the weights w = rho'(r^2) = 1 / (1 + r^2 / b),
+// The robust cost (1/2) sum rho(r) of a state (the Cauchy kernel of core/robust_kernel.hpp at
+// the residual scale a), its gradient g and the Gauss-Newton matrix H of its iteratively
+// reweighted least squares: the weights w = 1 / (1 + r^2 / a^2),
 //   g = sum w r J,  H = sum w J J^T.
 struct NormalEquations {
   double cost = 0;
@@ -193,7 +193,7 @@ NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_mat
                                  const std::vector<std::vector<Match>>& moving_matches, const Unknowns& unknowns,
                                  const State& s, bool joint, double residual_scale, int threads) {
   const int n = static_cast<int>(base_matches.size());
-  const double b = residual_scale * residual_scale;
+  const CauchyKernel cauchy(residual_scale);
   std::vector<Eigen::Isometry3d> M;
   if (joint)
     for (int i = 0; i < n; ++i) M.push_back(screw_motion(s.joint, s.phi[i], s.d[i]));
@@ -213,8 +213,8 @@ NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_mat
         const double r = !moving_part ? rigid_pair_residual(m, s.base_update[i], s.base_update[m.j], &J)
                          : joint      ? joint_pair_residual(m, i, s, M, B, &J)
                                       : rigid_pair_residual(m, s.moving_update[i], s.moving_update[m.j], &J);
-        const double w = 1.0 / (1.0 + r * r / b);
-        cost[i] += 0.5 * b * std::log1p(r * r / b);
+        const double w = cauchy.weight(r * r);
+        cost[i] += 0.5 * cauchy.loss(r * r);
         PairSums& sum = sums[i][2 * m.j + moving_part];
         if (joint && moving_part) {
           sum.g += w * r * J;
@@ -359,7 +359,7 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
 PoseUncertainty pose_uncertainty(const std::vector<Match>& ms, double residual_scale, double radius) {
   PoseUncertainty out;
   out.residuals = ms.size();
-  const double b = residual_scale * residual_scale;
+  const CauchyKernel cauchy(residual_scale);
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   double weight = 0, weighted_r2 = 0;
   std::vector<double> wr(ms.size());  // w r per residual, for the correlation sum
@@ -368,7 +368,7 @@ PoseUncertainty pose_uncertainty(const std::vector<Match>& ms, double residual_s
   for (std::size_t k = 0; k < ms.size(); ++k) {
     const Eigen::Isometry3d identity = Eigen::Isometry3d::Identity();
     const double r = rigid_pair_residual(ms[k], identity, identity, &J);
-    const double w = 1.0 / (1.0 + r * r / b);
+    const double w = cauchy.weight(r * r);
     H.noalias() += (w * J.head<6>()) * J.head<6>().transpose();
     weight += w;
     weighted_r2 += w * r * r;

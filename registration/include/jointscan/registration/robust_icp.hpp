@@ -43,7 +43,7 @@
 
 #include "jointscan/io/point_cloud.hpp"
 #include "jointscan/registration/prepared_target.hpp"
-#include "jointscan/registration/robust_kernel.hpp"
+#include "jointscan/core/robust_kernel.hpp"
 
 namespace jointscan::registration {
 

@@ -1,10 +1,10 @@
-#include "jointscan/registration/robust_kernel.hpp"
+#include "jointscan/core/robust_kernel.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-namespace jointscan::registration {
+namespace jointscan {
 
 double kernel_constant(RobustKernel kernel) {
   switch (kernel) {
@@ -17,10 +17,11 @@ double kernel_constant(RobustKernel kernel) {
 }
 
 double robust_weight(RobustKernel kernel, double r, double sigma) {
-  const double u = r / (kernel_constant(kernel) * sigma);
+  const double scale = kernel_constant(kernel) * sigma;
+  const double u = r / scale;
   const double u2 = u * u;
   switch (kernel) {
-    case RobustKernel::cauchy: return 1.0 / (1.0 + u2);
+    case RobustKernel::cauchy: return CauchyKernel(scale).weight(r * r);
     case RobustKernel::huber: return std::abs(u) <= 1.0 ? 1.0 : 1.0 / std::abs(u);
     case RobustKernel::tukey: return u2 < 1.0 ? (1.0 - u2) * (1.0 - u2) : 0.0;
     case RobustKernel::welsch: return std::exp(-u2);
@@ -45,4 +46,4 @@ double mad_scale(std::vector<double> residuals) {
   return 1.4826 * *mid;
 }
 
-}  // namespace jointscan::registration
+}  // namespace jointscan
