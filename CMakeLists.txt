@@ -22,6 +22,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMesh REQUIRED)
+# Boost.Graph (the graph cut's maximum flow) and disjoint sets, header-only.
+find_package(Boost 1.74 REQUIRED)
 # VTK (pulled in by PCL's config) needs MPI's C component to be found first.
 find_package(MPI COMPONENTS C)
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree search features registration sample_consensus surface)

@@ -9,6 +9,7 @@ packages=(
   libgtest-dev googletest libbenchmark-dev
   clang libclang-rt-14-dev
   libqhull-dev
+  libboost-graph-dev
   liburdfdom-dev liburdfdom-tools libmujoco-dev
   libpng-dev chromium
 )

@@ -66,7 +66,9 @@ TEST(ViewDepthMap, NoViewpointWhenPointsSurroundTheOrigin) {
   EXPECT_EQ(view.classify({0.5, 0, 0}, 0.01), Visibility::unknown);
 }
 
-// The minimum cut against exhaustive search over every labelling of small random graphs.
+// The minimum cut against exhaustive search over every labelling of small random graphs: the
+// minimum energy, and the smallest label-0 set (a subset of every minimiser's), which makes the
+// labels independent of the maximum-flow algorithm.
 TEST(BinaryGraphCut, FindsTheMinimumEnergyOfSmallRandomGraphs) {
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> cost(0, 12), pick(0, 9);
@@ -95,6 +97,14 @@ TEST(BinaryGraphCut, FindsTheMinimumEnergyOfSmallRandomGraphs) {
     const std::vector<std::uint8_t> label = cut.solve();
     ASSERT_EQ(label.size(), static_cast<std::size_t>(n));
     EXPECT_EQ(energy([&](int k) { return static_cast<int>(label[k]); }), best) << "trial " << trial;
+    for (int bits = 0; bits < (1 << n); ++bits) {
+      if (energy([&](int k) { return (bits >> k) & 1; }) != best) continue;
+      for (int k = 0; k < n; ++k) {
+        if (label[k] == 0) {
+          EXPECT_EQ((bits >> k) & 1, 0) << "trial " << trial << " node " << k;
+        }
+      }
+    }
   }
 }
 

@@ -4,6 +4,8 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
+#include <boost/pending/disjoint_sets.hpp>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -66,6 +68,14 @@ enum class Outcome : std::uint8_t {
 struct Votes {
   std::vector<std::uint16_t> support, contra;
   explicit Votes(std::size_t n) : support(n, 0), contra(n, 0) {}
+};
+
+// A scan's neighbour graph as undirected edges: the end points and cost of each, the summed
+// cost of each point's edges, and each point's edges (adjacent[first[k] .. first[k + 1])).
+struct GraphEdges {
+  std::vector<std::array<int, 2>> ends;
+  std::vector<std::int64_t> cost, incident_cost;
+  std::vector<int> first, adjacent;
 };
 
 }  // namespace
@@ -165,8 +175,26 @@ struct MotionSegmenter::Impl {
   // components of equal labels smaller than `min_component_fraction` of the scan (stray
   // returns, slivers at the joint).
   std::vector<std::int32_t> regularise(int i, const std::vector<int>& evidence, int margin) const {
+    const GraphEdges edges = graph_edges(i);
+    // Per point, the cost of moving over base from its evidence (plus, once neighbours are
+    // fixed, from the edges to them).
+    std::vector<std::int64_t> moving_over_base(evidence.size());
+    for (std::size_t k = 0; k < evidence.size(); ++k) {
+      const std::int64_t against = kCostScale * std::max(0, std::abs(evidence[k]) - margin + 1);
+      moving_over_base[k] = evidence[k] >= 0 ? against : -against;
+    }
+    std::vector<std::int32_t> labels = fix_decisive_points(edges, &moving_over_base);
+    cut_undecided_points(edges, moving_over_base, &labels);
+    unassign_components_without_evidence(edges, evidence, margin, &labels);
+    unassign_small_components(edges, &labels);
+    return labels;
+  }
+
+  // The undirected edges of scan i's neighbour graph, each once (k-nearest-neighbour relations
+  // are not symmetric), with their costs and each point's incident edges.
+  GraphEdges graph_edges(int i) const {
     const auto& g = graph[i];
-    const std::size_t n = evidence.size();
+    const std::size_t n = g.size();
     const auto& points = scans[i].points;
     const auto& normals = scans[i].normals;
     // A smooth edge: both normals within kSmoothEdgeDeg, and the edge within kSmoothEdgeDeg of
@@ -178,102 +206,111 @@ struct MotionSegmenter::Impl {
       return normals[a].dot(normals[b]) >= smooth_cos &&
              std::abs(d.dot(normals[a])) <= smooth_sin * d.norm();
     };
-    // Undirected edges, each once (k-nearest-neighbour relations are not symmetric).
-    std::vector<std::array<int, 2>> edges;
-    std::vector<std::int64_t> edge_cost, incident(n, 0);
+    GraphEdges out;
+    out.incident_cost.assign(n, 0);
     for (std::size_t k = 0; k < n; ++k) {
       const int a = static_cast<int>(k);
       for (int b : g[k]) {
         if (b < 0) continue;
         if (b < a && std::find(g[b].begin(), g[b].end(), a) != g[b].end()) continue;
         const std::int64_t w = smooth_edge(a, b) ? kSmoothEdgeCost : kCreaseEdgeCost;
-        edges.push_back({a, b});
-        edge_cost.push_back(w);
-        incident[a] += w;
-        incident[b] += w;
+        out.ends.push_back({a, b});
+        out.cost.push_back(w);
+        out.incident_cost[a] += w;
+        out.incident_cost[b] += w;
       }
     }
-    // Per point, the cost of moving over base from its evidence and from the edges to fixed
-    // points, and the summed cost of its edges to free points.
-    std::vector<std::int64_t> moving_over_base(n), free_incident = incident;
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::int64_t against = kCostScale * std::max(0, std::abs(evidence[k]) - margin + 1);
-      moving_over_base[k] = evidence[k] >= 0 ? against : -against;
-    }
-    std::vector<int> first(n + 1, 0), adjacent(2 * edges.size());  // adjacency, edge indices
-    for (const auto& e : edges) ++first[e[0] + 1], ++first[e[1] + 1];
-    std::partial_sum(first.begin(), first.end(), first.begin());
-    {
-      std::vector<int> fill(first.begin(), first.end() - 1);
-      for (std::size_t e = 0; e < edges.size(); ++e)
-        adjacent[fill[edges[e][0]]++] = adjacent[fill[edges[e][1]]++] = static_cast<int>(e);
-    }
-    // A point whose unary cost difference outweighs all its edges to free points has its label
-    // in a minimiser whatever the free points' labels (flipping it alone never costs more):
-    // fix it, which turns its edges into unary terms of its neighbours, and so on; then cut the
-    // rest only.
+    out.first.assign(n + 1, 0);
+    out.adjacent.resize(2 * out.ends.size());
+    for (const auto& e : out.ends) ++out.first[e[0] + 1], ++out.first[e[1] + 1];
+    std::partial_sum(out.first.begin(), out.first.end(), out.first.begin());
+    std::vector<int> fill(out.first.begin(), out.first.end() - 1);
+    for (std::size_t e = 0; e < out.ends.size(); ++e)
+      out.adjacent[fill[out.ends[e][0]]++] = out.adjacent[fill[out.ends[e][1]]++] = static_cast<int>(e);
+    return out;
+  }
+
+  // A point whose unary cost difference outweighs all its edges to free points has its label
+  // in a minimiser whatever the free points' labels (flipping it alone never costs more): fixes
+  // it, which turns its edges into unary terms of its neighbours (added to moving_over_base),
+  // and so on. The others stay kUndecided.
+  static std::vector<std::int32_t> fix_decisive_points(const GraphEdges& edges,
+                                                       std::vector<std::int64_t>* moving_over_base) {
+    const std::size_t n = moving_over_base->size();
+    std::vector<std::int64_t>& unary = *moving_over_base;
+    std::vector<std::int64_t> free_incident = edges.incident_cost;
     std::vector<std::int32_t> labels(n, kUndecided);
-    std::vector<int> queue;
     auto decisive = [&](int k) {
-      return labels[k] == kUndecided && moving_over_base[k] != 0 &&
-             std::abs(moving_over_base[k]) >= free_incident[k];
+      return labels[k] == kUndecided && unary[k] != 0 && std::abs(unary[k]) >= free_incident[k];
     };
+    std::vector<int> queue;
     for (std::size_t k = 0; k < n; ++k)
       if (decisive(static_cast<int>(k))) queue.push_back(static_cast<int>(k));
     while (!queue.empty()) {
       const int k = queue.back();
       queue.pop_back();
       if (!decisive(k)) continue;
-      labels[k] = moving_over_base[k] > 0 ? kBase : kMoving;
-      for (int a = first[k]; a < first[k + 1]; ++a) {
-        const int e = adjacent[a];
-        const int f = edges[e][0] == k ? edges[e][1] : edges[e][0];
+      labels[k] = unary[k] > 0 ? kBase : kMoving;
+      for (int a = edges.first[k]; a < edges.first[k + 1]; ++a) {
+        const int e = edges.adjacent[a];
+        const int f = edges.ends[e][0] == k ? edges.ends[e][1] : edges.ends[e][0];
         if (labels[f] != kUndecided) continue;
-        free_incident[f] -= edge_cost[e];
-        moving_over_base[f] += labels[k] == kBase ? edge_cost[e] : -edge_cost[e];
+        free_incident[f] -= edges.cost[e];
+        unary[f] += labels[k] == kBase ? edges.cost[e] : -edges.cost[e];
         if (decisive(f)) queue.push_back(f);
       }
     }
+    return labels;
+  }
+
+  // Labels the undecided points by the minimum cut of the energy restricted to them.
+  static void cut_undecided_points(const GraphEdges& edges, const std::vector<std::int64_t>& moving_over_base,
+                                   std::vector<std::int32_t>* labels) {
+    const std::size_t n = labels->size();
     std::vector<int> node(n, -1);
     int free_nodes = 0;
     for (std::size_t k = 0; k < n; ++k)
-      if (labels[k] == kUndecided) node[k] = free_nodes++;
+      if ((*labels)[k] == kUndecided) node[k] = free_nodes++;
     BinaryGraphCut cut(free_nodes);  // label 0 base, 1 moving
     for (std::size_t k = 0; k < n; ++k) {
       if (node[k] < 0) continue;
       if (moving_over_base[k] > 0) cut.add_unary(node[k], 0, moving_over_base[k]);
       else if (moving_over_base[k] < 0) cut.add_unary(node[k], -moving_over_base[k], 0);
     }
-    for (std::size_t e = 0; e < edges.size(); ++e)
-      if (node[edges[e][0]] >= 0 && node[edges[e][1]] >= 0)
-        cut.add_edge(node[edges[e][0]], node[edges[e][1]], edge_cost[e]);
+    for (std::size_t e = 0; e < edges.ends.size(); ++e)
+      if (node[edges.ends[e][0]] >= 0 && node[edges.ends[e][1]] >= 0)
+        cut.add_edge(node[edges.ends[e][0]], node[edges.ends[e][1]], edges.cost[e]);
     const std::vector<std::uint8_t> cut_label = cut.solve();
     for (std::size_t k = 0; k < n; ++k)
-      if (node[k] >= 0) labels[k] = cut_label[node[k]] ? kMoving : kBase;
-    std::vector<int> parent(n);
-    auto find = [&](int a) {
-      while (parent[a] != a) a = parent[a] = parent[parent[a]];
-      return a;
-    };
-    // Graph components (all edges) without a point of decisive evidence: undecided.
-    std::iota(parent.begin(), parent.end(), 0);
-    for (const auto& e : edges) parent[find(e[0])] = find(e[1]);
+      if (node[k] >= 0) (*labels)[k] = cut_label[node[k]] ? kMoving : kBase;
+  }
+
+  // Graph components (all edges) without a point of decisive evidence: undecided.
+  static void unassign_components_without_evidence(const GraphEdges& edges, const std::vector<int>& evidence,
+                                                   int margin, std::vector<std::int32_t>* labels) {
+    const std::size_t n = labels->size();
+    boost::disjoint_sets_with_storage<> components(n);
+    for (const auto& e : edges.ends) components.union_set(e[0], e[1]);
     std::vector<char> evidenced(n, 0);
     for (std::size_t k = 0; k < n; ++k)
-      if (std::abs(evidence[k]) >= margin) evidenced[find(static_cast<int>(k))] = 1;
+      if (std::abs(evidence[k]) >= margin) evidenced[components.find_set(k)] = 1;
     for (std::size_t k = 0; k < n; ++k)
-      if (!evidenced[find(static_cast<int>(k))]) labels[k] = kUndecided;
-    // Connected components of equal labels.
-    std::iota(parent.begin(), parent.end(), 0);
-    for (const auto& e : edges)
-      if (labels[e[0]] == labels[e[1]]) parent[find(e[0])] = find(e[1]);
+      if (!evidenced[components.find_set(k)]) (*labels)[k] = kUndecided;
+  }
+
+  // Connected components of equal labels smaller than min_component_fraction of the scan (at
+  // least 10 points), and every undecided point: unassigned.
+  void unassign_small_components(const GraphEdges& edges, std::vector<std::int32_t>* labels) const {
+    std::vector<std::int32_t>& l = *labels;
+    const std::size_t n = l.size();
+    boost::disjoint_sets_with_storage<> components(n);
+    for (const auto& e : edges.ends)
+      if (l[e[0]] == l[e[1]]) components.union_set(e[0], e[1]);
     std::vector<int> size(n, 0);
-    for (std::size_t k = 0; k < n; ++k) ++size[find(static_cast<int>(k))];
+    for (std::size_t k = 0; k < n; ++k) ++size[components.find_set(k)];
     const double min_size = std::max(10.0, scale.min_component_fraction * static_cast<double>(n));
     for (std::size_t k = 0; k < n; ++k)
-      if (labels[k] == kUndecided || size[find(static_cast<int>(k))] < min_size)
-        labels[k] = kUnassigned;
-    return labels;
+      if (l[k] == kUndecided || size[components.find_set(k)] < min_size) l[k] = kUnassigned;
   }
 };
 
