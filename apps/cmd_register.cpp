@@ -7,7 +7,6 @@
 #include <memory>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <utility>
 
 #include <nlohmann/json.hpp>
@@ -18,8 +17,9 @@
 #include "cli.hpp"
 #include "commands.hpp"
 #include "jointscan/core/errors.hpp"
-#include "jointscan/io/json_eigen.hpp"
+#include "jointscan/core/parallel.hpp"
 #include "jointscan/core/rotation.hpp"
+#include "jointscan/io/json_eigen.hpp"
 #include "jointscan/io/ply.hpp"
 #include "jointscan/registration/global_alignment.hpp"
 #include "jointscan/registration/local_geometry.hpp"
@@ -112,133 +112,146 @@ void keep_freed_memory_for_reuse() {
 #endif
 }
 
-}  // namespace
-
-int run_register(int argc, char** argv) {
-  keep_freed_memory_for_reuse();
-  std::string source_path, target_path, init_path, coarse = "auto", kernel = "cauchy",
-                                                   metric = "plane";
+// What the command line asks for.
+struct RegisterRequest {
+  std::string source_path, target_path, init_path, coarse = "auto";
   bool json = false;
   registration::RegistrationOptions options;
-  options.max_iteration_points = kIterationPoints;
+};
+
+// The command line -> a request; false when it only asked for --help.
+bool parse_register_args(int argc, char** argv, RegisterRequest* request) {
+  RegisterRequest& q = *request;
+  std::string kernel = "cauchy", metric = "plane";
+  q.options.max_iteration_points = kIterationPoints;
   // Only the pose, rmse and inlier_fraction are printed: the residuals of the iteration
   // points suffice (standard error of the fraction about 1%), and the full-resolution ones
   // would cost about 40% of the command's work (bunny pairs).
-  options.residuals_of_all_points = false;
+  q.options.residuals_of_all_points = false;
   cli::ArgParser args("register [options] SOURCE.ply TARGET.ply",
                       "Rigid alignment of two scans by robust (M-estimator) ICP, optionally "
                       "after a global feature-based alignment. The transform maps SOURCE "
                       "points into TARGET's frame.");
-  args.positional("SOURCE.ply", "the scan to move", &source_path);
-  args.positional("TARGET.ply", "the scan to align to", &target_path);
+  args.positional("SOURCE.ply", "the scan to move", &q.source_path);
+  args.positional("TARGET.ply", "the scan to align to", &q.target_path);
   args.option("--init", "FILE", "initial guess: 4x4 row-major matrix text (default identity)",
-              &init_path);
+              &q.init_path);
   args.option("--coarse", "auto|on|off",
               "global FPFH+RANSAC alignment first: on, off, or auto (default) = also try it "
               "when there is no --init, or the ICP from --init does not converge or leaves "
               "under 30% of SOURCE on TARGET, and keep the result with most SOURCE points on "
               "TARGET",
-              &coarse);
+              &q.coarse);
   args.option("--kernel", "NAME", "robust kernel: cauchy (default), huber, tukey, welsch",
               &kernel);
   args.option("--metric", "plane|point", "residual: point-to-plane (default) or point-to-point",
               &metric);
   args.option("--max-iterations", "N", "ICP iteration limit (default 100)",
-              &options.max_iterations);
-  args.option("--threads", "N", "threads (default 2)", &options.threads);
+              &q.options.max_iterations);
+  args.option("--threads", "N", "threads (default 2)", &q.options.threads);
   args.flag("--json", "print one JSON object: transform, rmse, inlier_fraction, iterations, "
-            "converged", &json);
+            "converged", &q.json);
   args.epilog(
       "rmse is the RMS distance of inlier source points to the target surface, in the units "
       "of the scans; inlier_fraction the share of source points within 3 sigma of it (both "
       "measured on the up to 2000 SOURCE points the ICP iterates on), sigma "
       "being the sensor noise estimated from both scans.");
-  if (!args.parse(argc, argv)) return 0;
-  if (coarse != "auto" && coarse != "on" && coarse != "off")
-    throw UsageError("--coarse: '" + coarse + "' is not auto, on or off");
+  if (!args.parse(argc, argv)) return false;
+  if (q.coarse != "auto" && q.coarse != "on" && q.coarse != "off")
+    throw UsageError("--coarse: '" + q.coarse + "' is not auto, on or off");
   try {
-    options.kernel = parse_robust_kernel(kernel);
+    q.options.kernel = parse_robust_kernel(kernel);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--kernel: ") + e.what());
   }
   if (metric != "plane" && metric != "point")
     throw UsageError("--metric: '" + metric + "' is not plane or point");
-  options.metric = metric == "plane" ? registration::ResidualMetric::point_to_plane
-                                     : registration::ResidualMetric::point_to_point;
-  if (options.max_iterations < 1) throw UsageError("--max-iterations must be at least 1");
-  if (options.threads < 1) throw UsageError("--threads must be at least 1");
+  q.options.metric = metric == "plane" ? registration::ResidualMetric::point_to_plane
+                                       : registration::ResidualMetric::point_to_point;
+  if (q.options.max_iterations < 1) throw UsageError("--max-iterations must be at least 1");
+  if (q.options.threads < 1) throw UsageError("--threads must be at least 1");
+  return true;
+}
 
-  const Eigen::Isometry3d T_init =
-      init_path.empty() ? Eigen::Isometry3d::Identity() : read_transform(init_path);
-  // The two scans are read and prepared at once (with --threads > 1): the source and its
-  // noise on a second thread, the target and its k-d tree on this one. A source error is
-  // reported first.
+// The two scans, read and prepared at once (with --threads > 1): the source and its noise
+// (into request->options.source_noise_sigma) on one thread, the target and its k-d tree on
+// the other. A source error is reported first.
+struct Scans {
   PointCloud source;
+  std::unique_ptr<registration::PreparedTarget> target;
+};
+
+Scans read_scans(RegisterRequest* request) {
+  Scans scans;
   std::exception_ptr source_error, target_error;
-  auto prepare_source = [&] {
+  parallel_for(2, request->options.threads, [&](int side) {
     try {
-      source = read_scan(source_path);
-      options.source_noise_sigma = registration::estimate_noise_sigma(source.points, 12, 2000, 1);
+      if (side == 0) {
+        scans.source = read_scan(request->source_path);
+        request->options.source_noise_sigma = registration::estimate_noise_sigma(scans.source.points, 12, 2000, 1);
+      } else {
+        registration::TargetOptions target_options;
+        target_options.threads = 1;
+        scans.target = std::make_unique<registration::PreparedTarget>(read_scan(request->target_path), target_options);
+      }
     } catch (...) {
-      source_error = std::current_exception();
+      (side == 0 ? source_error : target_error) = std::current_exception();
     }
-  };
-  std::thread source_side;
-  if (options.threads > 1) source_side = std::thread(prepare_source);
-  else prepare_source();
-  std::unique_ptr<registration::PreparedTarget> prepared;
-  try {
-    PointCloud target_cloud = read_scan(target_path);
-    registration::TargetOptions target_options;
-    target_options.threads = 1;
-    prepared = std::make_unique<registration::PreparedTarget>(std::move(target_cloud),
-                                                              target_options);
-  } catch (...) {
-    target_error = std::current_exception();
-  }
-  if (source_side.joinable()) source_side.join();
+  });
   if (source_error) std::rethrow_exception(source_error);
   if (target_error) std::rethrow_exception(target_error);
-  const registration::PreparedTarget& target = *prepared;
+  return scans;
+}
 
-  // Poses to choose from: the ICP from --init and/or the ICP from each distinct global pose.
-  // Starts that only compete (the global candidates, and the identity when there is no
-  // --init) are screened with a short ICP; only the winner then runs to convergence.
-  registration::RegistrationOptions screening = options;
-  screening.max_iterations = std::min(options.max_iterations, kScreeningIterations);
+// The ICPs to choose from: from --init and/or from each distinct global pose. Starts that
+// only compete (the global candidates, and the identity when there is no --init) are
+// screened with a short ICP (screened[k]); only the winner then runs to convergence.
+struct Candidates {
   std::vector<RegistrationResult> results;
   std::vector<bool> screened;
+};
+
+Candidates candidate_alignments(const RegisterRequest& q, const Eigen::Isometry3d& T_init, const Scans& scans,
+                                const registration::RegistrationOptions& screening) {
+  Candidates out;
   auto add = [&](const Eigen::Isometry3d& start, bool screen) {
-    results.push_back(registration::register_robust(source, target, start,
-                                                    screen ? screening : options));
-    screened.push_back(screen);
+    out.results.push_back(registration::register_robust(scans.source, *scans.target, start,
+                                                        screen ? screening : q.options));
+    out.screened.push_back(screen);
   };
   auto add_global = [&] {
     registration::GlobalAlignmentOptions global_options;
-    global_options.threads = options.threads;
+    global_options.threads = q.options.threads;
     PointCloud target_cloud;  // the prepared target took over the points read
-    target_cloud.points = target.points();
-    const auto global = registration::align_globally(source, target_cloud, global_options);
+    target_cloud.points = scans.target->points();
+    const auto global = registration::align_globally(scans.source, target_cloud, global_options);
     if (!global.found)
       std::cerr << "jointscan register: warning: the global alignment found no pose\n";
     for (const Eigen::Isometry3d& start : global.candidates) add(start, true);
     return global.found;
   };
-  if (coarse == "on") {
+  if (q.coarse == "on") {
     if (!add_global()) add(T_init, false);
-  } else if (coarse == "auto" && init_path.empty()) {
+  } else if (q.coarse == "auto" && q.init_path.empty()) {
     add(T_init, true);
     add_global();
   } else {
     add(T_init, false);
-    const RegistrationResult& from_init = results.front();
-    if (coarse == "auto" &&
+    const RegistrationResult& from_init = out.results.front();
+    if (q.coarse == "auto" &&
         (!from_init.converged || from_init.inlier_fraction < kAcceptedInlierFraction))
       add_global();
   }
-  // The winner leaves most of SOURCE on TARGET, judged at one scale for all: the smallest
-  // final sigma among them (a wrong pose's ICP stops at a larger sigma, and its own inlier
-  // fraction, 3 of its sigmas wide, would flatter it).
+  return out;
+}
+
+// The winner leaves most of SOURCE on TARGET, judged at one scale for all: the smallest
+// final sigma among them (a wrong pose's ICP stops at a larger sigma, and its own inlier
+// fraction, 3 of its sigmas wide, would flatter it). A screened winner then runs on to
+// convergence.
+RegistrationResult best_alignment(Candidates candidates, const RegisterRequest& q, const Scans& scans,
+                                  const registration::RegistrationOptions& screening) {
+  const std::vector<RegistrationResult>& results = candidates.results;
   double sigma = results.front().sigma;
   for (const auto& r : results) sigma = std::min(sigma, r.sigma);
   auto on_target = [&](const RegistrationResult& r) {
@@ -249,15 +262,18 @@ int run_register(int argc, char** argv) {
       std::max_element(results.begin(), results.end(),
                        [&](const auto& a, const auto& b) { return on_target(a) < on_target(b); }) -
       results.begin());
-  RegistrationResult result = std::move(results[best]);
-  if (screened[best] && !result.converged && screening.max_iterations < options.max_iterations) {
-    registration::RegistrationOptions rest = options;
-    rest.max_iterations = options.max_iterations - result.iterations;
+  RegistrationResult result = std::move(candidates.results[best]);
+  if (candidates.screened[best] && !result.converged && screening.max_iterations < q.options.max_iterations) {
+    registration::RegistrationOptions rest = q.options;
+    rest.max_iterations = q.options.max_iterations - result.iterations;
     const int done = result.iterations;
-    result = registration::register_robust(source, target, result.T_target_from_source, rest);
+    result = registration::register_robust(scans.source, *scans.target, result.T_target_from_source, rest);
     result.iterations += done;
   }
+  return result;
+}
 
+void print_alignment(const RegistrationResult& result, bool json) {
   const Eigen::Matrix4d M = result.T_target_from_source.matrix();
   if (json) {
     nlohmann::json out;
@@ -277,6 +293,21 @@ int run_register(int argc, char** argv) {
               << "\niterations " << result.iterations << "\nconverged "
               << (result.converged ? "true" : "false") << "\n";
   }
+}
+
+}  // namespace
+
+int run_register(int argc, char** argv) {
+  keep_freed_memory_for_reuse();
+  RegisterRequest request;
+  if (!parse_register_args(argc, argv, &request)) return 0;
+  const Eigen::Isometry3d T_init =
+      request.init_path.empty() ? Eigen::Isometry3d::Identity() : read_transform(request.init_path);
+  const Scans scans = read_scans(&request);
+  registration::RegistrationOptions screening = request.options;
+  screening.max_iterations = std::min(request.options.max_iterations, kScreeningIterations);
+  Candidates candidates = candidate_alignments(request, T_init, scans, screening);
+  print_alignment(best_alignment(std::move(candidates), request, scans, screening), request.json);
   return 0;
 }
 
