@@ -37,6 +37,11 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   # The whole scan-to-joint pipeline on 8 simulated scans (target: at most 15 s on 2 cores).
   add_executable(bench_process bench_process.cpp)
   target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
+  # The segmentation's neighbour graph: core's k-d tree against PCL's KdTreeFLANN on testdata/pliers.
+  add_executable(bench_neighbours bench_neighbours.cpp)
+  target_include_directories(bench_neighbours SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(bench_neighbours PRIVATE jointscan_io ${PCL_KDTREE_LIBRARIES})
+  target_compile_definitions(bench_neighbours PRIVATE JOINTSCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # How often the pipeline meets the acceptance figures (docs/testing.md) over seeds of the testdata simulations.
   # --matrix: objects x sensors x scenes x seeds (process_matrix.hpp).
   add_executable(bench_process_accuracy bench_process_accuracy.cpp process_matrix.cpp)

@@ -1,9 +1,8 @@
 # Rigid alignment of scans: robust M-estimator ICP and global pre-alignment (FPFH + RANSAC),
-# on our own 3-D k-d tree (FLANN only matches the 33-D features) and std::thread blocks. No
+# on core's 3-D k-d tree (FLANN only matches the 33-D features) and core's parallel_for. No
 # PCL: its shared libraries (pcl_features alone carries > 100k symbol relocations) would cost
 # every `jointscan` start ~50 ms.
 add_library(jointscan_registration
-  src/kd_tree.cpp
   src/local_geometry.cpp
   src/prepared_target.cpp
   src/robust_icp.cpp

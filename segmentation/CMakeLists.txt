@@ -10,4 +10,4 @@ target_include_directories(jointscan_segmentation PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_include_directories(jointscan_segmentation SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(jointscan_segmentation
   PUBLIC jointscan_registration Eigen3::Eigen Threads::Threads
-  PRIVATE Boost::headers ${PCL_KDTREE_LIBRARIES} ${PCL_SAMPLE_CONSENSUS_LIBRARIES})
+  PRIVATE Boost::headers ${PCL_SAMPLE_CONSENSUS_LIBRARIES})

@@ -3,7 +3,7 @@
 // one tree for its searches, normals and spacing), and the plane fit at one point that they
 // are made of. Private to registration.
 #include "jointscan/registration/local_geometry.hpp"
-#include "kd_tree.hpp"
+#include "jointscan/core/kd_tree.hpp"
 
 namespace jointscan::registration {
 

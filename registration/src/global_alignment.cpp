@@ -12,7 +12,7 @@
 
 #include "jointscan/core/rotation.hpp"
 #include "jointscan/registration/local_geometry.hpp"
-#include "kd_tree.hpp"
+#include "jointscan/core/kd_tree.hpp"
 #include "jointscan/core/parallel.hpp"
 
 namespace jointscan::registration {

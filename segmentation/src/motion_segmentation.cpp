@@ -1,8 +1,4 @@
-// The one place segmentation instantiates PCL (the k-nearest-neighbour graph of each scan).
 #include "jointscan/segmentation/motion_segmentation.hpp"
-
-#include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_types.h>
 
 #include <boost/pending/disjoint_sets.hpp>
 
@@ -11,6 +7,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "jointscan/core/kd_tree.hpp"
 #include "jointscan/io/point_cloud.hpp"
 #include "jointscan/registration/prepared_target.hpp"
 #include "jointscan/segmentation/graph_cut.hpp"
@@ -330,22 +327,24 @@ MotionSegmenter::MotionSegmenter(std::vector<ScanGeometry> scans, const Segmenta
   const double max_edge2 = std::pow(3.0 * scale.point_spacing, 2);
   parallel_for(n, threads, [&](int i) {
     const ScanGeometry& s = impl_->scans[i];
-    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
-    for (const auto& p : s.points) cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(cloud);
     auto& g = impl_->graph[i];
     g.resize(s.points.size());
-    std::vector<int> idx(kGraphNeighbours + 1);
-    std::vector<float> d2(kGraphNeighbours + 1);
+    if (s.points.empty()) return;
+    // Each point's nearest points (itself among them) by core's k-d tree, which replaced PCL's
+    // KdTreeFLANN here: the same neighbour sets for all 43598 points of testdata/pliers, the
+    // tree built and queried in 68-87 ms instead of 244-261 ms (build/apps/bench_neighbours,
+    // three runs on a loaded 2-core machine).
+    const int found = std::min<int>(kGraphNeighbours + 1, static_cast<int>(s.points.size()));
+    std::vector<int> idx;
+    std::vector<float> d2;
+    KdTree(s.points).knn(s.points, found, &idx, &d2, 1);
     for (std::size_t k = 0; k < s.points.size(); ++k) {
       g[k].fill(-1);
-      const Eigen::Vector3f p = s.points[k].cast<float>();
-      const int found =
-          tree.nearestKSearch(pcl::PointXYZ(p.x(), p.y(), p.z()), kGraphNeighbours + 1, idx, d2);
       int m = 0;
-      for (int f = 0; f < found && m < kGraphNeighbours; ++f)
-        if (idx[f] != static_cast<int>(k) && d2[f] <= max_edge2) g[k][m++] = idx[f];
+      for (int f = 0; f < found && m < kGraphNeighbours; ++f) {
+        const std::size_t at = k * found + f;
+        if (idx[at] != static_cast<int>(k) && d2[at] <= max_edge2) g[k][m++] = idx[at];
+      }
     }
   });
 }

@@ -1,8 +1,8 @@
-#include "kd_tree.hpp"
+#include "jointscan/core/kd_tree.hpp"
 
 #include <algorithm>
 
-namespace jointscan::registration {
+namespace jointscan {
 
 namespace {
 
@@ -192,4 +192,4 @@ void KdTree::within_radius(const std::vector<Eigen::Vector3d>& queries, double r
   });
 }
 
-}  // namespace jointscan::registration
+}  // namespace jointscan

@@ -1,7 +1,9 @@
 #pragma once
-// Exact nearest-neighbour searches over a fixed 3-D point set (k nearest, the nearest within a
-// radius, all within a radius): a k-d tree over float coordinates, queried in parallel blocks
-// or one query at a time. Private to registration.
+// The nearest-neighbour interface of every library for 3-D points: exact searches over a fixed
+// point set (k nearest, the nearest within a radius, all within a radius), a k-d tree over
+// float coordinates, queried in parallel blocks or one query at a time. (The one other
+// back-end is FLANN, for the 33-D FPFH features of registration/src/global_alignment.cpp;
+// PCL's greedy-projection meshing brings its own pcl::search::KdTree, pipeline/src/greedy_mesh.cpp.)
 //
 // Built by splitting each node's points at the middle of their extent along the widest axis
 // of its cell (leaves of at most 10 points, stored contiguously in tree order); searched
@@ -18,7 +20,7 @@
 
 #include "jointscan/core/parallel.hpp"
 
-namespace jointscan::registration {
+namespace jointscan {
 
 class KdTree {
  public:
@@ -82,4 +84,4 @@ class KdTree {
   Point lo_{}, hi_{};  // bounding box of all points
 };
 
-}  // namespace jointscan::registration
+}  // namespace jointscan
