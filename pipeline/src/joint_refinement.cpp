@@ -26,6 +26,13 @@ bool slides(ScrewFamily f) { return f == ScrewFamily::cylindrical || f == ScrewF
 // Every scan's points of one part under their poses, hashed into cubes of the match distance,
 // so that a point's nearest neighbour of another scan within that distance is in one of the
 // 27 cubes about it. The points are stored cube by cube, each cube's points contiguous.
+//
+// Kept instead of core's k-d tree for identical results: a k-d tree a scan (nearest within the
+// match distance in every other scan, then the nearest of those) was measured on `jointscan
+// process testdata/pliers --threads 1`: building and matching 2.0-2.1 s instead of 2.8-3.3 s
+// over the rounds and the uncertainties, but the tree's float distances flip near-equal
+// matches, and the run ended 0.18 deg away on the axis (its 1-sigma: 0.17 deg; the point
+// 0.03 across the axis, its 1-sigma 1.26; one more base point).
 class PartGrid {
  public:
   PartGrid(const std::vector<const PointCloud*>& clouds, const std::vector<Eigen::Isometry3d>& T_model_from_scan,
