@@ -46,7 +46,7 @@ class PreparedTarget {
                    int threads) const;
 
   // Index of the nearest target point to each query point and the squared distance to it,
-  // computed with `threads` threads (exact FLANN k-d tree search).
+  // computed with `threads` threads (exact search of core's k-d tree).
   void nearest(const std::vector<Eigen::Vector3d>& queries, std::vector<int>* index,
                std::vector<double>* squared_distance, int threads) const;
   // As nearest(), but only target points within `max_distance` count: index -1 and squared
