@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <unordered_map>
 
-#include "jointscan/estimation/rotation.hpp"
-#include "jointscan/estimation/se3_residual.hpp"
-#include "jointscan/segmentation/parallel_for.hpp"
+#include "jointscan/core/parallel.hpp"
+#include "jointscan/core/robust_kernel.hpp"
+#include "jointscan/core/rotation.hpp"
 #include "joint_refinement_residuals.hpp"
 
 namespace jointscan::pipeline {
@@ -26,6 +26,13 @@ bool slides(ScrewFamily f) { return f == ScrewFamily::cylindrical || f == ScrewF
 // Every scan's points of one part under their poses, hashed into cubes of the match distance,
 // so that a point's nearest neighbour of another scan within that distance is in one of the
 // 27 cubes about it. The points are stored cube by cube, each cube's points contiguous.
+//
+// Kept instead of core's k-d tree for identical results: a k-d tree a scan (nearest within the
+// match distance in every other scan, then the nearest of those) was measured on `jointscan
+// process testdata/pliers --threads 1`: building and matching 2.0-2.1 s instead of 2.8-3.3 s
+// over the rounds and the uncertainties, but the tree's float distances flip near-equal
+// matches, and the run ended 0.18 deg away on the axis (its 1-sigma: 0.17 deg; the point
+// 0.03 across the axis, its 1-sigma 1.26; one more base point).
 class PartGrid {
  public:
   PartGrid(const std::vector<const PointCloud*>& clouds, const std::vector<Eigen::Isometry3d>& T_model_from_scan,
@@ -179,9 +186,9 @@ struct Unknowns {
   }
 };
 
-// The robust cost (1/2) sum rho(r^2) of a state, rho(s) = b log(1 + s / b) (Cauchy, b the
-// residual scale squared), its gradient g and the Gauss-Newton matrix H of its iteratively
-// reweighted least squares: the weights w = rho'(r^2) = 1 / (1 + r^2 / b),
+// The robust cost (1/2) sum rho(r) of a state (the Cauchy kernel of core/robust_kernel.hpp at
+// the residual scale a), its gradient g and the Gauss-Newton matrix H of its iteratively
+// reweighted least squares: the weights w = 1 / (1 + r^2 / a^2),
 //   g = sum w r J,  H = sum w J J^T.
 struct NormalEquations {
   double cost = 0;
@@ -193,7 +200,7 @@ NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_mat
                                  const std::vector<std::vector<Match>>& moving_matches, const Unknowns& unknowns,
                                  const State& s, bool joint, double residual_scale, int threads) {
   const int n = static_cast<int>(base_matches.size());
-  const double b = residual_scale * residual_scale;
+  const CauchyKernel cauchy(residual_scale);
   std::vector<Eigen::Isometry3d> M;
   if (joint)
     for (int i = 0; i < n; ++i) M.push_back(screw_motion(s.joint, s.phi[i], s.d[i]));
@@ -206,15 +213,15 @@ NormalEquations normal_equations(const std::vector<std::vector<Match>>& base_mat
   };
   std::vector<std::vector<PairSums>> sums(n, std::vector<PairSums>(2 * n));  // [i][2 j + moving]
   std::vector<double> cost(n, 0.0);
-  segmentation::parallel_for(n, threads, [&](int i) {
+  parallel_for(n, threads, [&](int i) {
     PairJacobian J = PairJacobian::Zero();
     for (const bool moving_part : {false, true})
       for (const Match& m : moving_part ? moving_matches[i] : base_matches[i]) {
         const double r = !moving_part ? rigid_pair_residual(m, s.base_update[i], s.base_update[m.j], &J)
                          : joint      ? joint_pair_residual(m, i, s, M, B, &J)
                                       : rigid_pair_residual(m, s.moving_update[i], s.moving_update[m.j], &J);
-        const double w = 1.0 / (1.0 + r * r / b);
-        cost[i] += 0.5 * b * std::log1p(r * r / b);
+        const double w = cauchy.weight(r * r);
+        cost[i] += 0.5 * cauchy.loss(r * r);
         PairSums& sum = sums[i][2 * m.j + moving_part];
         if (joint && moving_part) {
           sum.g += w * r * J;
@@ -326,7 +333,7 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
     std::vector<std::vector<Match>> base_matches(n), moving_matches(n);
     const PartGrid base_grid(base_clouds, *T_base, options.match_distance);
     const PartGrid moving_grid(moving_clouds, *T_moving, options.match_distance);
-    segmentation::parallel_for(n, options.threads, [&](int i) {
+    parallel_for(n, options.threads, [&](int i) {
       base_matches[i] = matches(base_clouds, i, base_grid, *T_base, *T_base);
       moving_matches[i] = matches(moving_clouds, i, moving_grid, *T_moving, T_moving_kept);
     });
@@ -359,7 +366,7 @@ int solve_rounds(const std::vector<PartSamples>& parts, int reference, const Joi
 PoseUncertainty pose_uncertainty(const std::vector<Match>& ms, double residual_scale, double radius) {
   PoseUncertainty out;
   out.residuals = ms.size();
-  const double b = residual_scale * residual_scale;
+  const CauchyKernel cauchy(residual_scale);
   Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
   double weight = 0, weighted_r2 = 0;
   std::vector<double> wr(ms.size());  // w r per residual, for the correlation sum
@@ -368,7 +375,7 @@ PoseUncertainty pose_uncertainty(const std::vector<Match>& ms, double residual_s
   for (std::size_t k = 0; k < ms.size(); ++k) {
     const Eigen::Isometry3d identity = Eigen::Isometry3d::Identity();
     const double r = rigid_pair_residual(ms[k], identity, identity, &J);
-    const double w = 1.0 / (1.0 + r * r / b);
+    const double w = cauchy.weight(r * r);
     H.noalias() += (w * J.head<6>()) * J.head<6>().transpose();
     weight += w;
     weighted_r2 += w * r * r;
@@ -414,7 +421,7 @@ std::vector<PartPoseUncertainty> part_pose_uncertainties(const std::vector<PartS
   if (!(options.match_distance > 0)) return out;
   const PartGrid base_grid(base_clouds, T_ref_from_base, options.match_distance);
   const PartGrid moving_grid(moving_clouds, T_ref_from_moving, options.match_distance);
-  segmentation::parallel_for(n, options.threads, [&](int i) {
+  parallel_for(n, options.threads, [&](int i) {
     if (i == reference) return;
     out[i].base = pose_uncertainty(matches(base_clouds, i, base_grid, T_ref_from_base, T_ref_from_base),
                                    options.residual_scale, options.match_distance);
