@@ -224,12 +224,12 @@ TEST(MotionSegmenter, NoJointMotionGivesNoMovingPart) {
 struct BackgroundScore {
   std::size_t table = 0, table_found = 0, object = 0, object_masked = 0;
 };
-BackgroundScore background_score(const std::string& name, bool table, int seed) {
+BackgroundScore background_score(const std::string& name, bool table, int seed, bool reposition = true) {
   const sim::ArticulatedObject object = sim::builtin_object(name);
   sim::ScanPlan plan;
   plan.joint_values = sim::default_joint_values(object, 4);
   plan.table = table;
-  plan.reposition = true;
+  plan.reposition = reposition;
   plan.seed = seed;
   sim::PinholeCamera camera;
   camera.width = 240;
@@ -264,9 +264,14 @@ TEST(BackgroundPlanes, TableUnderEachObjectFoundAndTheObjectKept) {
 
 TEST(BackgroundPlanes, NoneOnAnIsolatedObject) {
   // The laptop's base under its screen and the cabinet's faces are planes too, with the rest of
-  // the object in front of them or behind them; neither surrounds the object's shadow.
-  for (const std::string name : {"pliers", "laptop", "cabinet"}) {
-    const BackgroundScore s = background_score(name, false, 5);
-    EXPECT_EQ(s.object_masked, 0u) << name << ": " << s.object_masked << " of " << s.object;
-  }
+  // the object in front of them or behind them; neither surrounds the object's shadow. (The
+  // laptop's base surrounds the shadow of its own edges: seed 1, not repositioned, took it for a
+  // table while its screen was left out of its test as a plane too.)
+  for (const std::string name : {"pliers", "laptop", "cabinet"})
+    for (int seed : {1, 2, 5})
+      for (bool reposition : {false, true}) {
+        const BackgroundScore s = background_score(name, false, seed, reposition);
+        EXPECT_EQ(s.object_masked, 0u) << name << " seed " << seed << (reposition ? " repositioned" : "") << ": "
+                                       << s.object_masked << " of " << s.object;
+      }
 }

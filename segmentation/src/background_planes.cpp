@@ -152,19 +152,31 @@ Background find_background_planes(const std::vector<Eigen::Vector3d>& points, do
     }
     planes[c].in_front = off > 0 && in_front >= kMinInFrontFraction * off;
   }
-  for (auto& c : planes) {
-    if (!c.in_front) continue;
-    std::size_t object = 0;
-    std::vector<Point2> hits;
-    for (std::size_t k = 0; k < sample.size(); ++k) {
-      if (on_plane[k] >= 0 && planes[on_plane[k]].in_front) continue;  // on this or another such plane
-      if (!(signed_distance(c.plane, sample[k]) > inlier_distance)) continue;
-      ++object;
-      if (const auto hit = shadow_on(c, sample[k])) hits.push_back(*hit);
+  // The object is every point on no background plane. Which planes are background depends on
+  // that, so each in-front plane starts as a candidate and the test runs until no candidate
+  // fails: a plane that fails gives its points back to the object for the others' tests (the
+  // object only grows, so this ends within one round per plane). A laptop's screen, a plane
+  // with the rest of the laptop in front of it, is no background, and its shadow on the base
+  // under it falls mostly beyond the base's outline; tested as if the screen were background
+  // too, the base would be judged on the shadow of its own edges alone.
+  for (auto& c : planes) c.background = c.in_front;
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (auto& c : planes) {
+      if (!c.background) continue;
+      std::size_t object = 0;
+      std::vector<Point2> hits;
+      for (std::size_t k = 0; k < sample.size(); ++k) {
+        if (on_plane[k] >= 0 && planes[on_plane[k]].background) continue;  // on this or another candidate
+        if (!(signed_distance(c.plane, sample[k]) > inlier_distance)) continue;
+        ++object;
+        if (const auto hit = shadow_on(c, sample[k])) hits.push_back(*hit);
+      }
+      c.background = object > 0 && hits.size() >= kMinShadowFraction * object &&
+                     sides_beyond(bg::return_envelope<bg::model::box<Point2>>(c.outline), robust_extent(hits)) >=
+                         kMinSidesBeyondShadow;
+      changed = changed || !c.background;
     }
-    c.background = object > 0 && hits.size() >= kMinShadowFraction * object &&
-                   sides_beyond(bg::return_envelope<bg::model::box<Point2>>(c.outline), robust_extent(hits)) >=
-                       kMinSidesBeyondShadow;
   }
 
   // Every scan point on a background plane, within its outline (grown by the inlier distance:

@@ -15,7 +15,9 @@
 //     sides (along its principal directions) by kMinMarginBeyondShadow of that extent. A
 //     floor, a table or a wall surrounds the object's shadow; a part of the object that other
 //     parts stand on (a laptop's base under its screen) or a cabinet's back panel that its
-//     shelf and door shadow does not.
+//     shelf and door shadow does not. The object here is every point on no background plane:
+//     a plane that fails the test counts as object in the others' (the laptop's screen is a
+//     plane too, and its shadow falls beyond the base's outline).
 // Every threshold is a fraction of points; the only length is the plane's inlier distance,
 // which the caller derives from the scan's noise and spacing.
 #include <Eigen/Core>
