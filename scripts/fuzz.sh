@@ -4,7 +4,7 @@
 # timeout (> 10 s for one input) or allocation over 2 GB; the input that did it is written to
 # build-fuzz/fuzz-artifacts/. New inputs the fuzzer finds go to build-fuzz/fuzz-corpus/, never
 # into the committed corpus. See docs/robustness.md.
-# Usage: bash scripts/fuzz.sh [SECONDS] [ply|pose|object ...]   (default: 60, all readers)
+# Usage: bash scripts/fuzz.sh [SECONDS] [ply|pose|object|urdf|report ...]   (default: 60, all readers)
 #   FUZZ_BUILD_DIR=DIR   build folder (default build-fuzz)
 #   FUZZ_ARGS="..."      extra libFuzzer options (e.g. -jobs=2, -max_len=4096)
 set -euo pipefail
@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-60}
 [ $# -gt 0 ] && shift
 readers=("$@")
-[ ${#readers[@]} -gt 0 ] || readers=(ply pose object)
+[ ${#readers[@]} -gt 0 ] || readers=(ply pose object urdf report)
 build=${FUZZ_BUILD_DIR:-build-fuzz}
 jobs=$(nproc 2>/dev/null || echo 2)
 

@@ -449,6 +449,18 @@ TEST(Ply, MissingFileAndDirectoryAreInputErrors) {
   EXPECT_NE(read_error("/dev/zero").find("/dev/zero: is not a regular file"), std::string::npos);
 }
 
+// The file is read, not mapped: one that holds fewer bytes than fstat said when it was opened
+// (truncated by another program while being read, which raised SIGBUS when mapped) is an
+// InputError. A sysfs file is such a file every time: its size is a page, its text a few bytes.
+TEST(Ply, FileShorterThanItsSizeWhenOpenedIsAnInputError) {
+  const std::string sysfs = "/sys/devices/system/cpu/online";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(sysfs, ec) || std::filesystem::file_size(sysfs, ec) < 64)
+    GTEST_SKIP() << sysfs << " is not a sysfs file of a page here";
+  const std::string error = read_error(sysfs);
+  EXPECT_NE(error.find(sysfs + ": shrank while it was read ("), std::string::npos) << error;
+}
+
 TEST(Ply, WriteIntoMissingFolderFailsAndLeavesNothing) {
   test::TempDir dir("ply_write");
   const std::string path = dir.file("missing/c.ply");

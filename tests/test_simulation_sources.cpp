@@ -118,6 +118,67 @@ TEST(UrdfObject, JointFramesMovingSubtreeAndPackagePaths) {
   EXPECT_THROW(load_urdf_object(urdf, outside), InputError);
 }
 
+// The reader's message for a hostile URDF text: an InputError naming the file and `problem`.
+void expect_urdf_error(const std::string& urdf, const std::string& problem, const std::string& joint = "") {
+  test::TempDir dir("urdf_bad");
+  const std::string file = dir.file("bad.urdf");
+  std::ofstream(file) << urdf;
+  UrdfSelection selection;
+  selection.moving_joint = joint;
+  try {
+    load_urdf_object(file, selection);
+    FAIL() << "accepted a URDF with " << problem;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(file + ": "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(problem), std::string::npos) << e.what();
+  }
+}
+
+std::string box_link(const std::string& name) {
+  return "<link name=\"" + name + "\"><visual><geometry><box size=\"1 1 1\"/></geometry></visual></link>";
+}
+
+// Found by fuzzing (docs/robustness.md): TinyXML parses nested elements recursively, and a
+// 1.4 MB file of 200000 nested elements overflowed the stack (SIGSEGV in Release).
+TEST(UrdfObject, DeeplyNestedElementsAreRejectedBeforeParsing) {
+  std::string deep = "<robot name=\"r\">";
+  for (int i = 0; i < 200000; ++i) deep += "<a>";
+  for (int i = 0; i < 200000; ++i) deep += "</a>";
+  expect_urdf_error(deep + "</robot>", "elements nested deeper than 256 levels");
+  // Comments, quoted '>' and self-closing elements are no nesting: a valid file still loads.
+  std::string flat = "<robot name=\"flat\"><!-- <a><a><a> -->" + box_link("a") + box_link("b") +
+                     "<joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+                     "<origin xyz=\"0 0 2\"/><axis xyz=\"0 0 1\"/></joint></robot>";
+  for (int i = 0; i < 300; ++i) flat.insert(flat.size() - 8, "<!-- <x> --><y v=\"<z>\"/>");
+  test::TempDir dir("urdf_flat");
+  std::ofstream(dir.file("flat.urdf")) << flat;
+  EXPECT_EQ(load_urdf_object(dir.file("flat.urdf"), {}).name, "flat:j");
+}
+
+// A link that is the child of two joints was walked once per path to it: 24 such diamonds in
+// a row (a 6 kB file) made 2^24 copies of the links below (it ran for ever); a loop of joints
+// left the moving part empty, with a message about triangles, and leaked urdfdom's links
+// (found by fuzzing with LeakSanitizer).
+TEST(UrdfObject, JointsThatAreNotATreeAreRejected) {
+  std::string diamond = "<robot name=\"d\">" + box_link("l0") + box_link("m") +
+                        "<joint name=\"hinge\" type=\"continuous\"><parent link=\"l0\"/><child link=\"m\"/>"
+                        "<axis xyz=\"0 0 1\"/></joint>";
+  for (int i = 0; i < 24; ++i) {
+    const std::string from = "l" + std::to_string(i), to = "l" + std::to_string(i + 1);
+    diamond += box_link(to);
+    for (const char* j : {"a", "b"})
+      diamond += "<joint name=\"" + std::string(j) + std::to_string(i) + "\" type=\"fixed\"><parent link=\"" +
+                 from + "\"/><child link=\"" + to + "\"/></joint>";
+  }
+  expect_urdf_error(diamond + "</robot>", "link 'l1' is the child of two joints, 'a0' and 'b0'");
+
+  const std::string loop = "<robot name=\"loop\">" + box_link("r") + box_link("a") + box_link("b") +
+                           "<joint name=\"ab\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+                           "<axis xyz=\"0 0 1\"/></joint><joint name=\"ba\" type=\"fixed\"><parent "
+                           "link=\"b\"/><child link=\"a\"/></joint></robot>";
+  expect_urdf_error(loop, "joint 'ba' closes a loop: link 'a' is below itself");
+}
+
 TEST(UrdfObject, SektionCabinetDoorAndDrawerLoadWithTheirJoints) {
   const std::string urdf = test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
   if (urdf.empty()) GTEST_SKIP() << "../shared/data/cad/sektion is absent";

@@ -728,43 +728,62 @@ std::size_t drop_nonfinite(PointCloud* c) {
   return n - kept;
 }
 
-// The whole file, memory-mapped read-only and pre-faulted (MAP_POPULATE): no copy into a
-// buffer and one page-table fill instead of a fault per page, which dominates reading a large
-// binary PLY on a virtual machine.
-class MappedFile {
+// The whole file, read with read(2) into a buffer of the size fstat gave. Not mapped: a file
+// truncated while mapped (a scan rewritten by another program as it is read) raises SIGBUS
+// at the first access past its new end, where read(2) just returns fewer bytes, reported as
+// an InputError. The buffer is an anonymous mapping filled in advance (MAP_POPULATE): one
+// page-table fill instead of a fault per page, as the file mapping had.
+// Measured on a 1M-point binary PLY (36 MB: x y z double, normals float; in the page cache),
+// medians of 15 on the 2-core development VM under load. read_ply: 117-128 ms with the file
+// mapped (the reader before), 176 ms with this buffer. Reading plus parse_ply alone: file
+// mapping 41 ms, this buffer 91 ms, new char[] + read 134 ms, a zero-filled std::string + read
+// 227 ms. The copy out of the page cache is the difference.
+class FileBytes {
  public:
-  explicit MappedFile(const std::string& path) {
+  explicit FileBytes(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw InputError(located(path, 0, "no such file"));
-    // No size limit: the file is mapped, not copied, and what is read from it is bounded by it.
+    // No size limit beyond memory: what is read from the bytes is bounded by them.
     check_input_file(path, "a PLY file", std::numeric_limits<std::uintmax_t>::max());
-    const int fd = ::open(path.c_str(), O_RDONLY);
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) throw InputError(located(path, 0, std::string("cannot open: ") + std::strerror(errno)));
-    struct stat st;
-    if (::fstat(fd, &st) != 0) {
+    try {
+      read_all(fd, path);
+    } catch (...) {
       ::close(fd);
-      throw InputError(located(path, 0, "cannot read its size"));
-    }
-    size_ = static_cast<std::size_t>(st.st_size);
-    if (size_ > 0) {
-      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      if (p == MAP_FAILED) {
-        ::close(fd);
-        throw InputError(located(path, 0, std::string("cannot map: ") + std::strerror(errno)));
-      }
-      data_ = static_cast<const char*>(p);
+      throw;
     }
     ::close(fd);
   }
-  ~MappedFile() {
-    if (data_) ::munmap(const_cast<char*>(data_), size_);
+  ~FileBytes() {
+    if (data_) ::munmap(data_, size_);
   }
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  std::string_view text() const { return {data_ ? data_ : "", size_}; }
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  std::string_view bytes() const { return {data_ ? data_ : "", size_}; }
 
  private:
-  const char* data_ = nullptr;
+  void read_all(int fd, const std::string& path) {
+    struct stat st;
+    if (::fstat(fd, &st) != 0) throw InputError(located(path, 0, "cannot read its size"));
+    const auto size = static_cast<std::size_t>(st.st_size);
+    if (size == 0) return;
+    void* p = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+    if (p == MAP_FAILED) throw InputError(located(path, 0, "too large to read into memory"));
+    data_ = static_cast<char*>(p);
+    size_ = size;
+    for (std::size_t got = 0; got < size;) {
+      const ssize_t n = ::read(fd, data_ + got, size - got);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) throw InputError(located(path, 0, std::string("read error: ") + std::strerror(errno)));
+      if (n == 0)
+        throw InputError(located(path, 0, "shrank while it was read (" + std::to_string(size) +
+                                              " bytes when opened, " + std::to_string(got) + " read)"));
+      got += static_cast<std::size_t>(n);
+    }
+  }
+
+  char* data_ = nullptr;
   std::size_t size_ = 0;
 };
 
@@ -804,8 +823,8 @@ class Writer {
 }  // namespace
 
 PointCloud read_ply(const std::string& path, PlyReadStats* stats, const PlyReadOptions& options) {
-  const MappedFile file(path);
-  return parse_ply(file.text(), path, stats, options);
+  const FileBytes file(path);
+  return parse_ply(file.bytes(), path, stats, options);
 }
 
 PointCloud parse_ply(std::string_view bytes, const std::string& source, PlyReadStats* stats,

@@ -1,12 +1,12 @@
 #include "jointscan/pipeline/report.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "jointscan/errors.hpp"
+#include "jointscan/input_file.hpp"
 #include "jointscan/io/json_eigen.hpp"
 
 namespace jointscan::pipeline {
@@ -14,6 +14,9 @@ namespace jointscan::pipeline {
 namespace {
 
 using nlohmann::json;
+
+// A report holds some kilobytes per scan: 64 MiB is tens of thousands of scans.
+constexpr std::uintmax_t kMaxReportBytes = std::uintmax_t{64} << 20;
 
 json joint_json(const JointReport& j) {
   auto axis_or_null = [&](const Eigen::Vector3d& v) { return j.has_axis ? json_vector(v) : json(); };
@@ -143,12 +146,8 @@ class ReportReader {
   std::string path_;
 };
 
-}  // namespace
-
-Report read_report(const std::string& path, const std::string& expected_version) {
-  std::ifstream in(path);
-  if (!in) throw InputError(located(path, 0, "cannot open the report"));
-  json j = json::parse(in, nullptr, /*allow_exceptions=*/false);
+Report parse_report_json(const std::string& text, const std::string& path, const std::string& expected_version) {
+  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) throw InputError(located(path, 0, "not valid JSON"));
   const ReportReader r(path);
   Report report;
@@ -209,6 +208,16 @@ Report read_report(const std::string& path, const std::string& expected_version)
       r.count(r.key(r.key(parts, "parts", "moving"), "parts.moving", "points"), "parts.moving.points");
   report.warnings = r.texts(r.key(j, "", "warnings"), "warnings");
   return report;
+}
+
+}  // namespace
+
+Report read_report(const std::string& path, const std::string& expected_version) {
+  return parse_report(read_input_text(path, "a report", kMaxReportBytes), path, expected_version);
+}
+
+Report parse_report(const std::string& text, const std::string& path, const std::string& expected_version) {
+  return read_with_memory_errors_as_input_errors(path, [&] { return parse_report_json(text, path, expected_version); });
 }
 
 std::optional<double> metres_per_unit(const std::string& units) {

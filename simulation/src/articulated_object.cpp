@@ -265,15 +265,10 @@ ArticulatedObject parse_description(const std::string& text, const std::string& 
 }  // namespace
 
 ArticulatedObject load_object_description(const std::string& path, const std::string& mesh_dir) {
-  check_input_file(path, "an object description", kMaxDescriptionBytes);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(located(path, 0, "cannot open object description"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw InputError(located(path, 0, "read error"));
+  const std::string text = read_input_text(path, "an object description", kMaxDescriptionBytes);
   const std::filesystem::path dir =
       mesh_dir.empty() ? std::filesystem::path(path).parent_path() : std::filesystem::path(mesh_dir);
-  return parse_object_description(text.str(), path, dir.string());
+  return parse_object_description(text, path, dir.string());
 }
 
 ArticulatedObject parse_object_description(const std::string& text, const std::string& source,

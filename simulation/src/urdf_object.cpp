@@ -1,14 +1,19 @@
 #include "jointscan/simulation/urdf_object.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <tinyxml.h>  // libtinyxml-dev, urdfdom's XML parser
 #include <urdf_parser/urdf_parser.h>
+#include <vector>
 
 #include "jointscan/errors.hpp"
+#include "jointscan/input_file.hpp"
 
 namespace jointscan::sim {
 
@@ -20,6 +25,88 @@ namespace fs = std::filesystem;
 struct UrdfError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+// A robot description is text of some kilobytes; its meshes are files of their own.
+constexpr std::uintmax_t kMaxUrdfBytes = std::uintmax_t{16} << 20;
+// TinyXML (urdfdom's parser) descends one call per nested element: some 10^5 levels overflow
+// the stack. A URDF nests a handful (robot, link, visual, geometry, mesh).
+constexpr int kMaxXmlNesting = 256;
+
+// How deep the elements of an XML text nest: start tags not closed by "/>" count one level
+// down, end tags one up; comments, CDATA, declarations and quoted attribute values are
+// skipped. Exact for well-formed XML, an upper bound for anything else (which TinyXML would
+// reject in any case).
+int xml_nesting(const std::string& text) {
+  int depth = 0, deepest = 0;
+  auto skip_past = [&](std::size_t from, const char* end) {
+    const std::size_t at = text.find(end, from);
+    return at == std::string::npos ? text.size() : at + std::strlen(end);
+  };
+  for (std::size_t i = text.find('<'); i < text.size(); i = text.find('<', i)) {
+    if (text.compare(i, 4, "<!--") == 0) {
+      i = skip_past(i + 4, "-->");
+    } else if (text.compare(i, 9, "<![CDATA[") == 0) {
+      i = skip_past(i + 9, "]]>");
+    } else if (text.compare(i, 2, "<?") == 0 || text.compare(i, 2, "<!") == 0) {
+      i = skip_past(i + 2, ">");
+    } else if (text.compare(i, 2, "</") == 0) {
+      depth = std::max(depth - 1, 0);
+      i = skip_past(i + 2, ">");
+    } else {
+      char quote = 0, last = 0;
+      for (++i; i < text.size() && (quote || text[i] != '>'); ++i) {
+        if (quote ? text[i] == quote : text[i] == '"' || text[i] == '\'') quote = quote ? 0 : text[i];
+        last = text[i];
+      }
+      if (last != '/') deepest = std::max(deepest, ++depth);
+    }
+  }
+  return deepest;
+}
+
+// The joints must form a tree, checked on the XML before urdfdom builds its model: urdfdom
+// accepts a link that is the child of two joints (walking its tree then visits the link once
+// per path to it: 2^n times below n such diamonds in a row) or of a joint below it (a loop: the
+// links' shared_ptrs to their children hold one another and are never freed). Elements urdfdom
+// would reject (a joint without parent or child) are left to it.
+void check_joint_tree(const std::string& text) {
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  const TiXmlElement* robot = doc.Error() ? nullptr : doc.FirstChildElement("robot");
+  if (!robot) return;
+  struct ParentJoint {
+    std::string joint, parent_link;
+  };
+  std::map<std::string, ParentJoint> parent_of;  // child link -> its joint and parent link
+  for (const TiXmlElement* j = robot->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
+    const TiXmlElement* parent = j->FirstChildElement("parent");
+    const TiXmlElement* child = j->FirstChildElement("child");
+    const char* name = j->Attribute("name");
+    const char* parent_link = parent ? parent->Attribute("link") : nullptr;
+    const char* child_link = child ? child->Attribute("link") : nullptr;
+    if (!name || !parent_link || !child_link) continue;
+    const auto [it, first] = parent_of.emplace(child_link, ParentJoint{name, parent_link});
+    if (!first)
+      throw UrdfError(std::string("link '") + child_link + "' is the child of two joints, '" + it->second.joint +
+                      "' and '" + name + "' (the links of a URDF form a tree)");
+  }
+  // Up from every link to a root, each link passed once: one met again on the way up is in a loop.
+  enum class Mark { on_path, done };
+  std::map<std::string, Mark> marks;
+  for (const auto& start : parent_of) {
+    std::vector<std::string> path;
+    std::string link = start.first;
+    for (auto up = parent_of.find(link); up != parent_of.end() && !marks.count(link); up = parent_of.find(link)) {
+      marks[link] = Mark::on_path;
+      path.push_back(link);
+      link = up->second.parent_link;
+    }
+    const auto mark = marks.find(link);
+    if (mark != marks.end() && mark->second == Mark::on_path)
+      throw UrdfError("joint '" + parent_of.at(link).joint + "' closes a loop: link '" + link + "' is below itself");
+    for (const auto& l : path) marks[l] = Mark::done;
+  }
+}
 
 RigidPose pose_of(const urdf::Pose& p) {
   double x, y, z, w;
@@ -133,13 +220,14 @@ RigidPose joint_motion(const urdf::Joint& j, double q) {
   return m;
 }
 
-}  // namespace
-
-ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection) {
-  if (!fs::is_regular_file(path)) throw InputError(located(path, 0, "cannot open URDF file"));
+ArticulatedObject parse_model(const std::string& text, const std::string& path, const std::string& urdf_dir,
+                              const UrdfSelection& selection) {
   ArticulatedObject object;
   try {
-    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(read_text(path));
+    if (xml_nesting(text) > kMaxXmlNesting)
+      throw UrdfError("elements nested deeper than " + std::to_string(kMaxXmlNesting) + " levels");
+    check_joint_tree(text);
+    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
     if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
 
     // The moving joint.
@@ -178,7 +266,7 @@ ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection&
                   (j->mimic->joint_name == moving_name ? 0.0 : j->mimic->multiplier * q[j->mimic->joint_name]);
 
     // Link poses in the root frame, walking down from the root; the moving subtree apart.
-    GeometryReader reader{fs::path(path).parent_path(), {}, {}};
+    GeometryReader reader{fs::path(urdf_dir), {}, {}};
     std::vector<std::pair<urdf::LinkConstSharedPtr, std::pair<RigidPose, bool>>> stack = {
         {model->getRoot(), {RigidPose(), false}}};
     while (!stack.empty()) {
@@ -235,6 +323,18 @@ ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection&
   }
   validate_object(object, path);
   return object;
+}
+
+}  // namespace
+
+ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection) {
+  const std::string text = read_input_text(path, "a URDF file", kMaxUrdfBytes);
+  return parse_urdf_object(text, path, fs::path(path).parent_path().string(), selection);
+}
+
+ArticulatedObject parse_urdf_object(const std::string& text, const std::string& path, const std::string& urdf_dir,
+                                    const UrdfSelection& selection) {
+  return read_with_memory_errors_as_input_errors(path, [&] { return parse_model(text, path, urdf_dir, selection); });
 }
 
 }  // namespace jointscan::sim

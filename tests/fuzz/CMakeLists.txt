@@ -13,17 +13,23 @@ function(jointscan_fuzzer name)
   target_compile_options(${name} PRIVATE ${JOINTSCAN_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${JOINTSCAN_FUZZ_FLAGS})
   target_include_directories(${name} PRIVATE
-    ${CMAKE_SOURCE_DIR}/estimation/include ${CMAKE_SOURCE_DIR}/io/include ${CMAKE_SOURCE_DIR}/simulation/include)
+    ${CMAKE_SOURCE_DIR}/estimation/include ${CMAKE_SOURCE_DIR}/io/include ${CMAKE_SOURCE_DIR}/simulation/include
+    ${CMAKE_SOURCE_DIR}/pipeline/include)
+  target_compile_definitions(${name} PRIVATE JOINTSCAN_VERSION="${PROJECT_VERSION}")
   target_link_libraries(${name} PRIVATE Eigen3::Eigen ${F_LIBS})
 endfunction()
 
 set(root ${CMAKE_SOURCE_DIR})
 jointscan_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp ${root}/io/src/ply.cpp ${root}/io/src/atomic_file.cpp)
 jointscan_fuzzer(fuzz_pose SOURCES fuzz_pose.cpp ${root}/estimation/src/pose_io.cpp)
-jointscan_fuzzer(fuzz_object
-  SOURCES fuzz_object.cpp ${root}/simulation/src/articulated_object.cpp
-          ${root}/simulation/src/builtin_objects.cpp ${root}/simulation/src/triangle_mesh.cpp
-          ${root}/estimation/src/rotation.cpp
+set(object_sources ${root}/simulation/src/articulated_object.cpp ${root}/simulation/src/builtin_objects.cpp
+    ${root}/simulation/src/triangle_mesh.cpp ${root}/estimation/src/rotation.cpp)
+jointscan_fuzzer(fuzz_object SOURCES fuzz_object.cpp ${object_sources}
   LIBS OpenMeshCore nlohmann_json::nlohmann_json)
-# The URDF reader and the report.json reader of `export` get targets here once they exist
-# (same pattern: the reader's sources, a seed corpus in corpus/<name>/, a line in scripts/fuzz.sh).
+# urdfdom itself (and its TinyXML) is the system's, not instrumented: the fuzzer sees its
+# crashes, not its coverage.
+find_package(urdfdom REQUIRED)
+jointscan_fuzzer(fuzz_urdf SOURCES fuzz_urdf.cpp ${root}/simulation/src/urdf_object.cpp ${object_sources}
+  LIBS OpenMeshCore nlohmann_json::nlohmann_json urdfdom::urdfdom_model)
+jointscan_fuzzer(fuzz_report SOURCES fuzz_report.cpp ${root}/pipeline/src/report.cpp
+  LIBS nlohmann_json::nlohmann_json)

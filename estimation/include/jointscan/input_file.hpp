@@ -4,7 +4,9 @@
 // being too large, an InputError, not an internal error.
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <new>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -27,6 +29,18 @@ inline void check_input_file(const std::string& path, const std::string& kind, s
   if (!ec && size > max_bytes)
     throw InputError(located(path, 0, "is " + std::to_string(size) + " bytes, more than " + kind +
                                           " may have (" + std::to_string(max_bytes) + ")"));
+}
+
+// The whole text of a file that passes check_input_file; InputError naming `path` if it cannot
+// be opened or read.
+inline std::string read_input_text(const std::string& path, const std::string& kind, std::uintmax_t max_bytes) {
+  check_input_file(path, kind, max_bytes);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(located(path, 0, "cannot open " + kind));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(located(path, 0, "read error"));
+  return text.str();
 }
 
 // read(), with std::bad_alloc and std::length_error (the input is too large for memory)

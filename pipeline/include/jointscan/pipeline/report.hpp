@@ -66,8 +66,12 @@ std::string report_json(const Report& report);
 
 // report.json read back: every key of report_json with its type and size checked, and the
 // jointscan_version equal to `expected_version` (another version's schema may differ). Throws
-// InputError naming `path` and the first problem.
+// InputError naming `path` and the first problem. Only a regular file of at most 64 MiB is
+// read; limits in docs/robustness.md.
 Report read_report(const std::string& path, const std::string& expected_version);
+
+// The same for report.json's text; `source` names it in messages. Throws only InputError.
+Report parse_report(const std::string& text, const std::string& source, const std::string& expected_version);
 
 // Metres per unit of a length unit name: "m", "cm" or "mm"; nullopt for any other name.
 std::optional<double> metres_per_unit(const std::string& units);

@@ -24,6 +24,12 @@ struct UrdfSelection {
 // NAME, searched in the URDF's folder, its ancestors and their sub-folders), `file://` or
 // relative to the URDF's folder. Units are metres; up is +z. Throws InputError naming the
 // file for a description that does not parse, an unknown or fixed joint, a missing mesh, ...
+// Only a regular file of at most 16 MiB is read; limits in docs/robustness.md.
 ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection);
+
+// The same for a URDF's text; `source` names it in messages, and mesh paths are resolved from
+// `urdf_dir` as from the URDF's folder. Throws only InputError.
+ArticulatedObject parse_urdf_object(const std::string& text, const std::string& source, const std::string& urdf_dir,
+                                    const UrdfSelection& selection);
 
 }  // namespace jointscan::sim
