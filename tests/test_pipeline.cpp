@@ -167,6 +167,36 @@ TEST(Report, ReadBackIsWhatWasWrittenAndOtherVersionsAreRefused) {
   EXPECT_THROW(read_report(path, "1.2.3"), InputError);
 }
 
+// Broke fuzz_report's checks (a hand-made input; docs/robustness.md): a pose translation of
+// 1.7e308 passed as finite, and T_base_from_moving (poses.csv, the robot models) came out
+// infinite.
+TEST(Report, NumbersTooLargeToComputeWithAreRefused) {
+  Report report;
+  report.version = "1.2.3";
+  report.scan_reports.resize(1);
+  auto j = nlohmann::json::parse(report_json(report));
+  j["scans"][0]["pose_base"][0][3] = 1.7e308;
+  j["scans"][0]["pose_moving"][0][3] = -1.7e308;
+  test::TempDir dir("report_huge");
+  const std::string path = dir.file("report.json");
+  std::ofstream(path) << j.dump();
+  try {
+    read_report(path, "1.2.3");
+    ADD_FAILURE() << "a translation of 1.7e308 read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not a jointscan report: scans[0].pose_base[0][3] is not a finite "
+                                                "number below 1e150"),
+              std::string::npos)
+        << e.what();
+  }
+  j["scans"][0]["pose_base"][0][3] = 1e149;  // large, and still computable
+  j["scans"][0]["pose_moving"][0][3] = -1e149;
+  std::ofstream(path) << j.dump();
+  const Report back = read_report(path, "1.2.3");
+  const Eigen::Isometry3d T_base_from_moving = back.scan_reports[0].pose_base.inverse() * back.scan_reports[0].pose_moving;
+  EXPECT_DOUBLE_EQ(T_base_from_moving.translation().x(), -2e149);
+}
+
 // The closed surface of the axis-aligned box [0,a] x [0,b] x [0,c] (outward triangles).
 PointCloud box_mesh(double a, double b, double c) {
   PointCloud m;

@@ -179,6 +179,27 @@ TEST(UrdfObject, JointsThatAreNotATreeAreRejected) {
   expect_urdf_error(loop, "joint 'ba' closes a loop: link 'a' is below itself");
 }
 
+// Broke fuzz_urdf's checks (a hand-made input): an axis of 1e200 had an infinite norm and was
+// normalised to zero (the scans were written with a wrong ground truth); a prismatic range of
+// +-1e300 ended in a message about --min-range, an option the user never gave.
+TEST(UrdfObject, NumbersTooLargeToComputeWithAreRefused) {
+  auto joint = [](const std::string& axis, const std::string& limit) {
+    return "<robot name=\"r\">" + box_link("a") + box_link("b") +
+           "<joint name=\"j\" type=\"prismatic\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"" + axis +
+           "\"/><limit " + limit + " effort=\"1\" velocity=\"1\"/></joint></robot>";
+  };
+  expect_urdf_error(joint("1e200 0 1e200", "lower=\"0\" upper=\"1\""),
+                    "joint 'j': axis value 1e+200 is too large (magnitudes must stay below 1e+150)");
+  expect_urdf_error(joint("1 0 0", "lower=\"-1e300\" upper=\"1e300\""), "joint 'j': limit value -1e+300 is too large");
+  expect_urdf_error(joint("0 0 0", "lower=\"0\" upper=\"1\""), "joint 'j' has a zero axis");
+  // Large and still computable: the axis is normalised, the limits kept.
+  test::TempDir dir("urdf_large");
+  std::ofstream(dir.file("large.urdf")) << joint("1e100 0 0", "lower=\"0\" upper=\"1e100\"");
+  const ArticulatedObject o = load_urdf_object(dir.file("large.urdf"), {});
+  EXPECT_NEAR((o.joint.axis - Vector3d::UnitX()).norm(), 0.0, 1e-12);
+  EXPECT_EQ(o.joint.max_value, 1e100);
+}
+
 TEST(UrdfObject, SektionCabinetDoorAndDrawerLoadWithTheirJoints) {
   const std::string urdf = test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
   if (urdf.empty()) GTEST_SKIP() << "../shared/data/cad/sektion is absent";

@@ -102,8 +102,11 @@ class ReportReader {
     if (!j.is_string()) fail(where, "is not a string");
     return j.get<std::string>();
   }
+  // Below kMaxInputMagnitude: a translation of 1.7e308 read as valid made poses.csv's
+  // T_base_from_moving infinite (and a joint range of that size, the models' limits).
   double number(const json& j, const std::string& where) const {
-    if (!j.is_number() || !std::isfinite(j.get<double>())) fail(where, "is not a finite number");
+    if (!j.is_number() || !(std::abs(j.get<double>()) < kMaxInputMagnitude))
+      fail(where, "is not a finite number below 1e150 in magnitude");
     return j.get<double>();
   }
   std::size_t count(const json& j, const std::string& where) const {

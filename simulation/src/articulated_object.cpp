@@ -23,20 +23,17 @@ struct DescriptionError : std::runtime_error {
 };
 
 // Limits of what a description may hold (docs/robustness.md). Coordinates and lengths stay
-// below 1e150 in magnitude so that sums of their squares (distances, the ray caster's
-// quadratic terms) stay finite in double; this bounds representability, not the object's
-// scale, which is free (millimetres or metres).
-constexpr double kMaxMagnitude = 1e150;
+// below kMaxInputMagnitude (input_file.hpp), as the ray caster's quadratic terms need.
 // Descriptions nest a few levels; a deeper document is rejected while it is parsed, before
 // anything recurses over it.
 constexpr int kMaxNesting = 64;
 constexpr std::uintmax_t kMaxDescriptionBytes = std::uintmax_t{16} << 20;
 
 void check_magnitude(double v, const std::string& key) {
-  if (!(std::abs(v) < kMaxMagnitude)) {
+  if (!(std::abs(v) < kMaxInputMagnitude)) {
     std::ostringstream os;
     os << "'" << key << "' value " << v << " is " << (std::isfinite(v) ? "too large" : "not finite")
-       << " (magnitudes must stay below " << kMaxMagnitude << ")";
+       << " (magnitudes must stay below " << kMaxInputMagnitude << ")";
     throw DescriptionError(os.str());
   }
 }
@@ -171,7 +168,7 @@ void validate_object(ArticulatedObject& object, const std::string& source) {
   if (object.moving.empty()) throw InputError(located(source, 0, "the moving part has no triangles"));
   for (const TriangleMesh* part : {&object.base, &object.moving})
     for (const Eigen::Vector3d& v : part->vertices)
-      if (!(v.cwiseAbs().maxCoeff() < kMaxMagnitude))
+      if (!(v.cwiseAbs().maxCoeff() < kMaxInputMagnitude))
         throw InputError(located(source, 0, "a mesh vertex coordinate is too large or not finite (magnitudes must stay below 1e150)"));
   Joint& j = object.joint;
   const double norm = j.axis.norm();

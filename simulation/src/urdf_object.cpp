@@ -211,6 +211,30 @@ bool movable(const urdf::Joint& j) {
 }
 bool angular(const urdf::Joint& j) { return j.type == urdf::Joint::REVOLUTE || j.type == urdf::Joint::CONTINUOUS; }
 
+// A joint's numbers below kMaxInputMagnitude (input_file.hpp) and a movable joint's axis not
+// zero: the axis is normalised (an axis of 1e200 had an infinite norm and became zero) and the
+// limits are the range scans are planned over. The links' numbers are checked through the
+// vertices they make (validate_object).
+void check_joint_numbers(const urdf::Joint& j) {
+  auto check = [&](const char* what, std::initializer_list<double> values) {
+    for (const double v : values)
+      if (!(std::abs(v) < kMaxInputMagnitude)) {
+        std::ostringstream os;
+        os << "joint '" << j.name << "': " << what << " value " << v << " is "
+           << (std::isfinite(v) ? "too large" : "not finite") << " (magnitudes must stay below "
+           << kMaxInputMagnitude << ")";
+        throw UrdfError(os.str());
+      }
+  };
+  const urdf::Vector3& p = j.parent_to_joint_origin_transform.position;
+  check("origin xyz", {p.x, p.y, p.z});
+  check("axis", {j.axis.x, j.axis.y, j.axis.z});
+  if (j.limits) check("limit", {j.limits->lower, j.limits->upper});
+  if (j.mimic) check("mimic", {j.mimic->multiplier, j.mimic->offset});
+  if (movable(j) && j.axis.x == 0 && j.axis.y == 0 && j.axis.z == 0)
+    throw UrdfError("joint '" + j.name + "' has a zero axis");
+}
+
 // The motion of a joint at value q in its own frame.
 RigidPose joint_motion(const urdf::Joint& j, double q) {
   const Eigen::Vector3d axis = Eigen::Vector3d(j.axis.x, j.axis.y, j.axis.z).normalized();
@@ -229,6 +253,8 @@ ArticulatedObject parse_model(const std::string& text, const std::string& path, 
     check_joint_tree(text);
     const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
     if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
+
+    for (const auto& [name, j] : model->joints_) check_joint_numbers(*j);
 
     // The moving joint.
     std::vector<std::string> candidates;

@@ -15,6 +15,11 @@
 
 namespace jointscan {
 
+// Numbers a reader accepts stay below this in magnitude, so that sums of their squares
+// (distances, norms) and of their products (composed transforms) stay finite in double. It
+// bounds representability, not scale: millimetres and metres are both far inside it.
+constexpr double kMaxInputMagnitude = 1e150;
+
 // Throws InputError naming `path` when it is a directory, a device or a pipe (reading one
 // would fail, grow without end or block), or larger than `max_bytes`. `kind` says what the
 // file should have been ("a pose file"). A missing file passes: opening it then fails.
