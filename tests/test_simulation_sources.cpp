@@ -200,6 +200,23 @@ TEST(UrdfObject, NumbersTooLargeToComputeWithAreRefused) {
   EXPECT_EQ(o.joint.max_value, 1e100);
 }
 
+// A package.xml with a 300 kB comment overflowed the stack of std::regex, which looked for its
+// <name> (SIGSEGV in Release); the name is found by plain searches now, comments skipped.
+TEST(UrdfObject, PackageXmlWithALongCommentIsRead) {
+  test::TempDir dir("urdf_pkg");
+  std::filesystem::create_directories(dir.path() / "pkg/meshes");
+  std::ofstream(dir.file("pkg/package.xml"))
+      << "<package><!-- <name>wrong</name>" << std::string(300000, 'x') << " --><name>\n  longdoc </name></package>";
+  std::ofstream(dir.file("pkg/meshes/plate.obj")) << "v 0 0 0\nv 0.2 0 0\nv 0.2 0.2 0\nf 1 2 3\n";
+  std::ofstream(dir.file("pkg/r.urdf"))
+      << "<robot name=\"r\">" + box_link("a") +
+             "<link name=\"b\"><visual><geometry><mesh filename=\"package://longdoc/meshes/plate.obj\"/></geometry>"
+             "</visual></link><joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+             "<axis xyz=\"0 0 1\"/></joint></robot>";
+  const ArticulatedObject o = load_urdf_object(dir.file("pkg/r.urdf"), {});
+  EXPECT_EQ(o.moving.triangles.size(), 1u);  // the OBJ's one triangle
+}
+
 TEST(UrdfObject, SektionCabinetDoorAndDrawerLoadWithTheirJoints) {
   const std::string urdf = test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
   if (urdf.empty()) GTEST_SKIP() << "../shared/data/cad/sektion is absent";

@@ -6,7 +6,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <tinyxml.h>  // libtinyxml-dev, urdfdom's XML parser
 #include <urdf_parser/urdf_parser.h>
@@ -119,18 +118,31 @@ RigidPose pose_of(const urdf::Pose& p) {
 
 RigidPose compose(const RigidPose& a, const RigidPose& b) { return {a.R * b.R, a.R * b.t + a.t}; }
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// The <name> of a package.xml (comments removed first), or "" if it has none.
+// The <name> of a package.xml outside its comments (the first <name>TOKEN</name>, blanks
+// around TOKEN allowed), or "" if it has none. Plain searches, not std::regex: libstdc++'s
+// matcher recurses per character, and a package.xml with a 300 kB comment overflowed the stack.
 std::string package_name(const fs::path& package_xml) {
-  const std::string text = std::regex_replace(read_text(package_xml), std::regex("<!--[\\s\\S]*?-->"), "");
-  std::smatch m;
-  return std::regex_search(text, m, std::regex("<name>\\s*([^<\\s]+)\\s*</name>")) ? m[1].str() : "";
+  const std::string text = read_input_text(package_xml.string(), "a package.xml", kMaxUrdfBytes);
+  std::string outside;
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t comment = text.find("<!--", at);
+    outside.append(text, at, comment == std::string::npos ? std::string::npos : comment - at);
+    if (comment == std::string::npos) break;
+    const std::size_t end = text.find("-->", comment + 4);
+    at = end == std::string::npos ? text.size() : end + 3;
+  }
+  const char* blanks = " \t\r\n\f\v";
+  for (std::size_t at = outside.find("<name>"); at != std::string::npos; at = outside.find("<name>", at + 1)) {
+    const std::size_t start = at + 6, end = outside.find('<', start);
+    if (end == std::string::npos || outside.compare(end, 7, "</name>") != 0) continue;
+    const std::string inside = outside.substr(start, end - start);
+    const std::size_t first = inside.find_first_not_of(blanks);
+    if (first == std::string::npos) continue;
+    const std::size_t last = inside.find_last_not_of(blanks);
+    const std::string name = inside.substr(first, last - first + 1);
+    if (name.find_first_of(blanks) == std::string::npos) return name;
+  }
+  return "";
 }
 
 // The folder of package NAME: one holding a package.xml with that <name>, among the URDF's
