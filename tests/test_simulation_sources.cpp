@@ -118,6 +118,105 @@ TEST(UrdfObject, JointFramesMovingSubtreeAndPackagePaths) {
   EXPECT_THROW(load_urdf_object(urdf, outside), InputError);
 }
 
+// The reader's message for a hostile URDF text: an InputError naming the file and `problem`.
+void expect_urdf_error(const std::string& urdf, const std::string& problem, const std::string& joint = "") {
+  test::TempDir dir("urdf_bad");
+  const std::string file = dir.file("bad.urdf");
+  std::ofstream(file) << urdf;
+  UrdfSelection selection;
+  selection.moving_joint = joint;
+  try {
+    load_urdf_object(file, selection);
+    FAIL() << "accepted a URDF with " << problem;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(file + ": "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(problem), std::string::npos) << e.what();
+  }
+}
+
+std::string box_link(const std::string& name) {
+  return "<link name=\"" + name + "\"><visual><geometry><box size=\"1 1 1\"/></geometry></visual></link>";
+}
+
+// Found by fuzzing (docs/robustness.md): TinyXML parses nested elements recursively, and a
+// 1.4 MB file of 200000 nested elements overflowed the stack (SIGSEGV in Release).
+TEST(UrdfObject, DeeplyNestedElementsAreRejectedBeforeParsing) {
+  std::string deep = "<robot name=\"r\">";
+  for (int i = 0; i < 200000; ++i) deep += "<a>";
+  for (int i = 0; i < 200000; ++i) deep += "</a>";
+  expect_urdf_error(deep + "</robot>", "elements nested deeper than 256 levels");
+  // Comments, quoted '>' and self-closing elements are no nesting: a valid file still loads.
+  std::string flat = "<robot name=\"flat\"><!-- <a><a><a> -->" + box_link("a") + box_link("b") +
+                     "<joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+                     "<origin xyz=\"0 0 2\"/><axis xyz=\"0 0 1\"/></joint></robot>";
+  for (int i = 0; i < 300; ++i) flat.insert(flat.size() - 8, "<!-- <x> --><y v=\"<z>\"/>");
+  test::TempDir dir("urdf_flat");
+  std::ofstream(dir.file("flat.urdf")) << flat;
+  EXPECT_EQ(load_urdf_object(dir.file("flat.urdf"), {}).name, "flat:j");
+}
+
+// A link that is the child of two joints was walked once per path to it: 24 such diamonds in
+// a row (a 6 kB file) made 2^24 copies of the links below (it ran for ever); a loop of joints
+// left the moving part empty, with a message about triangles, and leaked urdfdom's links
+// (found by fuzzing with LeakSanitizer).
+TEST(UrdfObject, JointsThatAreNotATreeAreRejected) {
+  std::string diamond = "<robot name=\"d\">" + box_link("l0") + box_link("m") +
+                        "<joint name=\"hinge\" type=\"continuous\"><parent link=\"l0\"/><child link=\"m\"/>"
+                        "<axis xyz=\"0 0 1\"/></joint>";
+  for (int i = 0; i < 24; ++i) {
+    const std::string from = "l" + std::to_string(i), to = "l" + std::to_string(i + 1);
+    diamond += box_link(to);
+    for (const char* j : {"a", "b"})
+      diamond += "<joint name=\"" + std::string(j) + std::to_string(i) + "\" type=\"fixed\"><parent link=\"" +
+                 from + "\"/><child link=\"" + to + "\"/></joint>";
+  }
+  expect_urdf_error(diamond + "</robot>", "link 'l1' is the child of two joints, 'a0' and 'b0'");
+
+  const std::string loop = "<robot name=\"loop\">" + box_link("r") + box_link("a") + box_link("b") +
+                           "<joint name=\"ab\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+                           "<axis xyz=\"0 0 1\"/></joint><joint name=\"ba\" type=\"fixed\"><parent "
+                           "link=\"b\"/><child link=\"a\"/></joint></robot>";
+  expect_urdf_error(loop, "joint 'ba' closes a loop: link 'a' is below itself");
+}
+
+// Broke fuzz_urdf's checks (a hand-made input): an axis of 1e200 had an infinite norm and was
+// normalised to zero (the scans were written with a wrong ground truth); a prismatic range of
+// +-1e300 ended in a message about --min-range, an option the user never gave.
+TEST(UrdfObject, NumbersTooLargeToComputeWithAreRefused) {
+  auto joint = [](const std::string& axis, const std::string& limit) {
+    return "<robot name=\"r\">" + box_link("a") + box_link("b") +
+           "<joint name=\"j\" type=\"prismatic\"><parent link=\"a\"/><child link=\"b\"/><axis xyz=\"" + axis +
+           "\"/><limit " + limit + " effort=\"1\" velocity=\"1\"/></joint></robot>";
+  };
+  expect_urdf_error(joint("1e200 0 1e200", "lower=\"0\" upper=\"1\""),
+                    "joint 'j': axis value 1e+200 is too large (magnitudes must stay below 1e+150)");
+  expect_urdf_error(joint("1 0 0", "lower=\"-1e300\" upper=\"1e300\""), "joint 'j': limit value -1e+300 is too large");
+  expect_urdf_error(joint("0 0 0", "lower=\"0\" upper=\"1\""), "joint 'j' has a zero axis");
+  // Large and still computable: the axis is normalised, the limits kept.
+  test::TempDir dir("urdf_large");
+  std::ofstream(dir.file("large.urdf")) << joint("1e100 0 0", "lower=\"0\" upper=\"1e100\"");
+  const ArticulatedObject o = load_urdf_object(dir.file("large.urdf"), {});
+  EXPECT_NEAR((o.joint.axis - Vector3d::UnitX()).norm(), 0.0, 1e-12);
+  EXPECT_EQ(o.joint.max_value, 1e100);
+}
+
+// A package.xml with a 300 kB comment overflowed the stack of std::regex, which looked for its
+// <name> (SIGSEGV in Release); the name is found by plain searches now, comments skipped.
+TEST(UrdfObject, PackageXmlWithALongCommentIsRead) {
+  test::TempDir dir("urdf_pkg");
+  std::filesystem::create_directories(dir.path() / "pkg/meshes");
+  std::ofstream(dir.file("pkg/package.xml"))
+      << "<package><!-- <name>wrong</name>" << std::string(300000, 'x') << " --><name>\n  longdoc </name></package>";
+  std::ofstream(dir.file("pkg/meshes/plate.obj")) << "v 0 0 0\nv 0.2 0 0\nv 0.2 0.2 0\nf 1 2 3\n";
+  std::ofstream(dir.file("pkg/r.urdf"))
+      << "<robot name=\"r\">" + box_link("a") +
+             "<link name=\"b\"><visual><geometry><mesh filename=\"package://longdoc/meshes/plate.obj\"/></geometry>"
+             "</visual></link><joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+             "<axis xyz=\"0 0 1\"/></joint></robot>";
+  const ArticulatedObject o = load_urdf_object(dir.file("pkg/r.urdf"), {});
+  EXPECT_EQ(o.moving.triangles.size(), 1u);  // the OBJ's one triangle
+}
+
 TEST(UrdfObject, SektionCabinetDoorAndDrawerLoadWithTheirJoints) {
   const std::string urdf = test::shared_data("cad/sektion/sektion_cabinet_model/urdf/sektion_cabinet_2.urdf");
   if (urdf.empty()) GTEST_SKIP() << "../shared/data/cad/sektion is absent";

@@ -1,14 +1,18 @@
 #include "jointscan/simulation/urdf_object.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
+#include <tinyxml.h>  // libtinyxml-dev, urdfdom's XML parser
 #include <urdf_parser/urdf_parser.h>
+#include <vector>
 
 #include "jointscan/core/errors.hpp"
+#include "jointscan/core/input_file.hpp"
 
 namespace jointscan::sim {
 
@@ -21,6 +25,88 @@ struct UrdfError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A robot description is text of some kilobytes; its meshes are files of their own.
+constexpr std::uintmax_t kMaxUrdfBytes = std::uintmax_t{16} << 20;
+// TinyXML (urdfdom's parser) descends one call per nested element: some 10^5 levels overflow
+// the stack. A URDF nests a handful (robot, link, visual, geometry, mesh).
+constexpr int kMaxXmlNesting = 256;
+
+// How deep the elements of an XML text nest: start tags not closed by "/>" count one level
+// down, end tags one up; comments, CDATA, declarations and quoted attribute values are
+// skipped. Exact for well-formed XML, an upper bound for anything else (which TinyXML would
+// reject in any case).
+int xml_nesting(const std::string& text) {
+  int depth = 0, deepest = 0;
+  auto skip_past = [&](std::size_t from, const char* end) {
+    const std::size_t at = text.find(end, from);
+    return at == std::string::npos ? text.size() : at + std::strlen(end);
+  };
+  for (std::size_t i = text.find('<'); i < text.size(); i = text.find('<', i)) {
+    if (text.compare(i, 4, "<!--") == 0) {
+      i = skip_past(i + 4, "-->");
+    } else if (text.compare(i, 9, "<![CDATA[") == 0) {
+      i = skip_past(i + 9, "]]>");
+    } else if (text.compare(i, 2, "<?") == 0 || text.compare(i, 2, "<!") == 0) {
+      i = skip_past(i + 2, ">");
+    } else if (text.compare(i, 2, "</") == 0) {
+      depth = std::max(depth - 1, 0);
+      i = skip_past(i + 2, ">");
+    } else {
+      char quote = 0, last = 0;
+      for (++i; i < text.size() && (quote || text[i] != '>'); ++i) {
+        if (quote ? text[i] == quote : text[i] == '"' || text[i] == '\'') quote = quote ? 0 : text[i];
+        last = text[i];
+      }
+      if (last != '/') deepest = std::max(deepest, ++depth);
+    }
+  }
+  return deepest;
+}
+
+// The joints must form a tree, checked on the XML before urdfdom builds its model: urdfdom
+// accepts a link that is the child of two joints (walking its tree then visits the link once
+// per path to it: 2^n times below n such diamonds in a row) or of a joint below it (a loop: the
+// links' shared_ptrs to their children hold one another and are never freed). Elements urdfdom
+// would reject (a joint without parent or child) are left to it.
+void check_joint_tree(const std::string& text) {
+  TiXmlDocument doc;
+  doc.Parse(text.c_str());
+  const TiXmlElement* robot = doc.Error() ? nullptr : doc.FirstChildElement("robot");
+  if (!robot) return;
+  struct ParentJoint {
+    std::string joint, parent_link;
+  };
+  std::map<std::string, ParentJoint> parent_of;  // child link -> its joint and parent link
+  for (const TiXmlElement* j = robot->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint")) {
+    const TiXmlElement* parent = j->FirstChildElement("parent");
+    const TiXmlElement* child = j->FirstChildElement("child");
+    const char* name = j->Attribute("name");
+    const char* parent_link = parent ? parent->Attribute("link") : nullptr;
+    const char* child_link = child ? child->Attribute("link") : nullptr;
+    if (!name || !parent_link || !child_link) continue;
+    const auto [it, first] = parent_of.emplace(child_link, ParentJoint{name, parent_link});
+    if (!first)
+      throw UrdfError(std::string("link '") + child_link + "' is the child of two joints, '" + it->second.joint +
+                      "' and '" + name + "' (the links of a URDF form a tree)");
+  }
+  // Up from every link to a root, each link passed once: one met again on the way up is in a loop.
+  enum class Mark { on_path, done };
+  std::map<std::string, Mark> marks;
+  for (const auto& start : parent_of) {
+    std::vector<std::string> path;
+    std::string link = start.first;
+    for (auto up = parent_of.find(link); up != parent_of.end() && !marks.count(link); up = parent_of.find(link)) {
+      marks[link] = Mark::on_path;
+      path.push_back(link);
+      link = up->second.parent_link;
+    }
+    const auto mark = marks.find(link);
+    if (mark != marks.end() && mark->second == Mark::on_path)
+      throw UrdfError("joint '" + parent_of.at(link).joint + "' closes a loop: link '" + link + "' is below itself");
+    for (const auto& l : path) marks[l] = Mark::done;
+  }
+}
+
 RigidPose pose_of(const urdf::Pose& p) {
   double x, y, z, w;
   p.rotation.getQuaternion(x, y, z, w);
@@ -32,18 +118,31 @@ RigidPose pose_of(const urdf::Pose& p) {
 
 RigidPose compose(const RigidPose& a, const RigidPose& b) { return {a.R * b.R, a.R * b.t + a.t}; }
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// The <name> of a package.xml (comments removed first), or "" if it has none.
+// The <name> of a package.xml outside its comments (the first <name>TOKEN</name>, blanks
+// around TOKEN allowed), or "" if it has none. Plain searches, not std::regex: libstdc++'s
+// matcher recurses per character, and a package.xml with a 300 kB comment overflowed the stack.
 std::string package_name(const fs::path& package_xml) {
-  const std::string text = std::regex_replace(read_text(package_xml), std::regex("<!--[\\s\\S]*?-->"), "");
-  std::smatch m;
-  return std::regex_search(text, m, std::regex("<name>\\s*([^<\\s]+)\\s*</name>")) ? m[1].str() : "";
+  const std::string text = read_input_text(package_xml.string(), "a package.xml", kMaxUrdfBytes);
+  std::string outside;
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t comment = text.find("<!--", at);
+    outside.append(text, at, comment == std::string::npos ? std::string::npos : comment - at);
+    if (comment == std::string::npos) break;
+    const std::size_t end = text.find("-->", comment + 4);
+    at = end == std::string::npos ? text.size() : end + 3;
+  }
+  const char* blanks = " \t\r\n\f\v";
+  for (std::size_t at = outside.find("<name>"); at != std::string::npos; at = outside.find("<name>", at + 1)) {
+    const std::size_t start = at + 6, end = outside.find('<', start);
+    if (end == std::string::npos || outside.compare(end, 7, "</name>") != 0) continue;
+    const std::string inside = outside.substr(start, end - start);
+    const std::size_t first = inside.find_first_not_of(blanks);
+    if (first == std::string::npos) continue;
+    const std::size_t last = inside.find_last_not_of(blanks);
+    const std::string name = inside.substr(first, last - first + 1);
+    if (name.find_first_of(blanks) == std::string::npos) return name;
+  }
+  return "";
 }
 
 // The folder of package NAME: one holding a package.xml with that <name>, among the URDF's
@@ -124,6 +223,30 @@ bool movable(const urdf::Joint& j) {
 }
 bool angular(const urdf::Joint& j) { return j.type == urdf::Joint::REVOLUTE || j.type == urdf::Joint::CONTINUOUS; }
 
+// A joint's numbers below kMaxInputMagnitude (input_file.hpp) and a movable joint's axis not
+// zero: the axis is normalised (an axis of 1e200 had an infinite norm and became zero) and the
+// limits are the range scans are planned over. The links' numbers are checked through the
+// vertices they make (validate_object).
+void check_joint_numbers(const urdf::Joint& j) {
+  auto check = [&](const char* what, std::initializer_list<double> values) {
+    for (const double v : values)
+      if (!(std::abs(v) < kMaxInputMagnitude)) {
+        std::ostringstream os;
+        os << "joint '" << j.name << "': " << what << " value " << v << " is "
+           << (std::isfinite(v) ? "too large" : "not finite") << " (magnitudes must stay below "
+           << kMaxInputMagnitude << ")";
+        throw UrdfError(os.str());
+      }
+  };
+  const urdf::Vector3& p = j.parent_to_joint_origin_transform.position;
+  check("origin xyz", {p.x, p.y, p.z});
+  check("axis", {j.axis.x, j.axis.y, j.axis.z});
+  if (j.limits) check("limit", {j.limits->lower, j.limits->upper});
+  if (j.mimic) check("mimic", {j.mimic->multiplier, j.mimic->offset});
+  if (movable(j) && j.axis.x == 0 && j.axis.y == 0 && j.axis.z == 0)
+    throw UrdfError("joint '" + j.name + "' has a zero axis");
+}
+
 // The motion of a joint at value q in its own frame.
 RigidPose joint_motion(const urdf::Joint& j, double q) {
   const Eigen::Vector3d axis = Eigen::Vector3d(j.axis.x, j.axis.y, j.axis.z).normalized();
@@ -133,14 +256,17 @@ RigidPose joint_motion(const urdf::Joint& j, double q) {
   return m;
 }
 
-}  // namespace
-
-ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection) {
-  if (!fs::is_regular_file(path)) throw InputError(located(path, 0, "cannot open URDF file"));
+ArticulatedObject parse_model(const std::string& text, const std::string& path, const std::string& urdf_dir,
+                              const UrdfSelection& selection) {
   ArticulatedObject object;
   try {
-    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(read_text(path));
+    if (xml_nesting(text) > kMaxXmlNesting)
+      throw UrdfError("elements nested deeper than " + std::to_string(kMaxXmlNesting) + " levels");
+    check_joint_tree(text);
+    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
     if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
+
+    for (const auto& [name, j] : model->joints_) check_joint_numbers(*j);
 
     // The moving joint.
     std::vector<std::string> candidates;
@@ -178,7 +304,7 @@ ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection&
                   (j->mimic->joint_name == moving_name ? 0.0 : j->mimic->multiplier * q[j->mimic->joint_name]);
 
     // Link poses in the root frame, walking down from the root; the moving subtree apart.
-    GeometryReader reader{fs::path(path).parent_path(), {}, {}};
+    GeometryReader reader{fs::path(urdf_dir), {}, {}};
     std::vector<std::pair<urdf::LinkConstSharedPtr, std::pair<RigidPose, bool>>> stack = {
         {model->getRoot(), {RigidPose(), false}}};
     while (!stack.empty()) {
@@ -235,6 +361,18 @@ ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection&
   }
   validate_object(object, path);
   return object;
+}
+
+}  // namespace
+
+ArticulatedObject load_urdf_object(const std::string& path, const UrdfSelection& selection) {
+  const std::string text = read_input_text(path, "a URDF file", kMaxUrdfBytes);
+  return parse_urdf_object(text, path, fs::path(path).parent_path().string(), selection);
+}
+
+ArticulatedObject parse_urdf_object(const std::string& text, const std::string& path, const std::string& urdf_dir,
+                                    const UrdfSelection& selection) {
+  return read_with_memory_errors_as_input_errors(path, [&] { return parse_model(text, path, urdf_dir, selection); });
 }
 
 }  // namespace jointscan::sim

@@ -4,7 +4,9 @@
 // being too large, an InputError, not an internal error.
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <new>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -12,6 +14,11 @@
 #include "jointscan/core/errors.hpp"
 
 namespace jointscan {
+
+// Numbers a reader accepts stay below this in magnitude, so that sums of their squares
+// (distances, norms) and of their products (composed transforms) stay finite in double. It
+// bounds representability, not scale: millimetres and metres are both far inside it.
+constexpr double kMaxInputMagnitude = 1e150;
 
 // Throws InputError naming `path` when it is a directory, a device or a pipe (reading one
 // would fail, grow without end or block), or larger than `max_bytes`. `kind` says what the
@@ -27,6 +34,18 @@ inline void check_input_file(const std::string& path, const std::string& kind, s
   if (!ec && size > max_bytes)
     throw InputError(located(path, 0, "is " + std::to_string(size) + " bytes, more than " + kind +
                                           " may have (" + std::to_string(max_bytes) + ")"));
+}
+
+// The whole text of a file that passes check_input_file; InputError naming `path` if it cannot
+// be opened or read.
+inline std::string read_input_text(const std::string& path, const std::string& kind, std::uintmax_t max_bytes) {
+  check_input_file(path, kind, max_bytes);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(located(path, 0, "cannot open " + kind));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(located(path, 0, "read error"));
+  return text.str();
 }
 
 // read(), with std::bad_alloc and std::length_error (the input is too large for memory)
