@@ -37,6 +37,11 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   # The whole scan-to-joint pipeline on 8 simulated scans (target: at most 15 s on 2 cores).
   add_executable(bench_process bench_process.cpp)
   target_link_libraries(bench_process PRIVATE jointscan_pipeline jointscan_simulation benchmark::benchmark)
+  # Stage table and peak RSS of process on sensor-sized sets, growth with points and scans (docs/testing.md).
+  add_executable(bench_scale bench_scale.cpp)
+  target_link_libraries(bench_scale PRIVATE jointscan_pipeline)
+  target_compile_definitions(bench_scale PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  add_dependencies(bench_scale jointscan)
   # How often the pipeline meets the acceptance figures (docs/testing.md) over seeds of the testdata simulations.
   # --matrix: objects x sensors x scenes x seeds (process_matrix.hpp).
   add_executable(bench_process_accuracy bench_process_accuracy.cpp process_matrix.cpp)

@@ -1,7 +1,9 @@
 #include "jointscan/pipeline/process.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <memory>
 #include <optional>
 
 #include "jointscan/errors.hpp"
@@ -59,6 +61,17 @@ constexpr std::size_t kMaxOtherChainRoots = 3;
 // The joint refinement's points per part and scan (joint_refinement.hpp): it solves for all
 // scans' poses at once, and half the registration's points per part fix them as well.
 constexpr std::size_t kRefinementPoints = kRegistrationPoints / 2;
+
+// f(), its wall seconds added to *total (StageSeconds).
+template <class F>
+auto timed(double* total, F&& f) {
+  struct Clock {
+    double* total;
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+    ~Clock() { *total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
+  } clock{total};
+  return f();
+}
 
 const Rgb kBaseColor{70, 130, 180}, kMovingColor{230, 120, 40}, kUnassignedColor{160, 160, 160},
     kAxisColor{220, 30, 30};
@@ -322,10 +335,13 @@ struct Analysis {
   std::vector<std::string> warnings;  // for the report and stderr, if this chain is the one chosen
 };
 Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root, double spacing, double noise,
-                           double match_distance, int threads, const Progress& progress) {
+                           double match_distance, int threads, const Progress& progress, StageSeconds* seconds) {
   Analysis a;
+  ++seconds->chains;
   // 3. align every scan's dominant part onto the root (base_chain.hpp); the scans it places.
-  const BaseChain chain = align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
+  const BaseChain chain = timed(&seconds->align, [&] {
+    return align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
+  });
   a.chain_agreement = chain_agreement(chain);
   if (!chain.placed[reference]) {
     a.no_joint = "the chain from " + all[root].file + " does not place the reference scan " + all[reference].file;
@@ -350,11 +366,19 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   segmentation::SegmentationScale scale;
   scale.point_spacing = spacing;
   scale.surface_tolerance = std::max(4.0 * noise, 0.5 * spacing);
+  std::vector<Eigen::Isometry3d>& T_ref_from_moving = a.T_ref_from_moving;
   std::vector<segmentation::ScanGeometry> geometry(n);
   for (int i = 0; i < n; ++i) geometry[i] = {scans[i].cloud.points, scans[i].cloud.normals};
-  const segmentation::MotionSegmenter segmenter(std::move(geometry), scale, threads);
   ScanLabels& labels = a.labels;
-  labels = segmenter.label_from_base_alignment(T_ref_from_base);
+  const auto segmenter = timed(&seconds->segment, [&] {
+    auto made = std::make_unique<segmentation::MotionSegmenter>(std::move(geometry), scale, threads);
+    labels = made->label_from_base_alignment(T_ref_from_base);
+    return made;
+  });
+  auto relabel = [&] {
+    labels = timed(&seconds->segment,
+                   [&] { return segmenter->label_from_part_poses(T_ref_from_base, T_ref_from_moving); });
+  };
 
   std::size_t total_points = 0, moving_points = 0;
   for (int i = 0; i < n; ++i) {
@@ -370,11 +394,12 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   // 5. track the moving part across scans from the root (part_tracking.hpp); then each part's
   // poses refined on the other scans' points of that part, which also moves the gauge from the
   // root to the reference (its poses become the identity), and labels from the poses.
-  std::vector<Eigen::Isometry3d>& T_ref_from_moving = a.T_ref_from_moving;
   T_ref_from_moving = T_ref_from_base;
   if (no_joint.empty()) {
-    const TrackedPart tracked = track_moving_part(scans, labels, root, T_ref_from_base, spacing, match_distance,
-                                                  threads, progress, &T_ref_from_moving, &a.warnings);
+    const TrackedPart tracked = timed(&seconds->track, [&] {
+      return track_moving_part(scans, labels, root, T_ref_from_base, spacing, match_distance, threads, progress,
+                               &T_ref_from_moving, &a.warnings);
+    });
     no_joint = tracked.no_joint;
     if (no_joint.empty() && !tracked.found[r])
       no_joint = "the moving part tracked from " + scans[root].file + " was not found in the reference scan";
@@ -382,9 +407,11 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
   }
   if (no_joint.empty()) {
     progress.report("refine", "part poses and labels");
-    refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
-    refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving);
-    labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
+    timed(&seconds->refine, [&] {
+      refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
+      refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving);
+    });
+    relabel();
   }
 
   // 6. the joint from the relative poses, the reference first.
@@ -405,7 +432,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
     together.match_distance = match_distance;
     together.residual_scale = scale.surface_tolerance;
     together.threads = threads;
-    auto estimate = [&] {
+    auto estimate = [&] { return timed(&seconds->estimate, [&] {
       std::vector<RigidPose> poses;
       for (int i : order) {
         const Eigen::Isometry3d T_base_from_moving = T_ref_from_base[i] * T_ref_from_moving[i].inverse();
@@ -425,7 +452,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
                                               u.moving.covariance);
       }
       return estimate_joint(poses, moving_part.centroid, covariance, moving_part.rms_radius);
-    };
+    }); };
     joint = estimate();
     // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
     // the scans the joint does not explain have their moving part put where it takes it, and a
@@ -435,11 +462,13 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       progress.report("place", "every scan as one articulated object under the revolute joint");
       std::vector<char> off_joint(n, 0);
       for (std::size_t k = 0; k < order.size(); ++k) off_joint[order[k]] = is_outlier(joint, k);
-      const int changed = place_under_joint(scans, labels, r, {ScrewFamily::revolute, joint.axis_base, joint.center_base, 0.0},
-                                            off_joint, match_distance, threads, kPlacementSweeps, &T_ref_from_base,
-                                            &T_ref_from_moving);
+      const int changed = timed(&seconds->refine, [&] {
+        return place_under_joint(scans, labels, r, {ScrewFamily::revolute, joint.axis_base, joint.center_base, 0.0},
+                                 off_joint, match_distance, threads, kPlacementSweeps, &T_ref_from_base,
+                                 &T_ref_from_moving);
+      });
       if (changed > 0) {
-        labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
+        relabel();
         joint = estimate();
       }
     }
@@ -462,17 +491,20 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
         base.push_back(T_ref_from_base[i]);
         moving.push_back(T_ref_from_moving[i]);
       }
-      constrained = refine_with_joint(samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0}, together);
+      constrained = timed(&seconds->refine, [&] {
+        return refine_with_joint(samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0},
+                                 together);
+      });
       const JointRefinement& refined = *constrained;
       for (std::size_t k = 0; k < explained.size(); ++k) {
         T_ref_from_base[explained[k]] = refined.T_ref_from_base[k];
         T_ref_from_moving[explained[k]] = refined.T_ref_from_moving[k];
       }
-      labels = segmenter.label_from_part_poses(T_ref_from_base, T_ref_from_moving);
+      relabel();
     }
     progress.report("refine", "part poses of " + std::to_string(n) + " scans together");
     double free_move = 0;  // how far that moves a part (RMS over its points, the worst scan)
-    {
+    timed(&seconds->refine, [&] {
       std::vector<PartSamples> samples;
       for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
       const std::vector<Eigen::Isometry3d> held_base = T_ref_from_base, held_moving = T_ref_from_moving;
@@ -480,7 +512,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       for (int i = 0; i < n; ++i)
         free_move = std::max({free_move, rms_displacement(samples[i].base, held_base[i], T_ref_from_base[i]),
                               rms_displacement(samples[i].moving, held_moving[i], T_ref_from_moving[i])});
-    }
+    });
     moving_part = moving_spread();
     const std::string constrained_type = joint.type;
     joint = estimate();
@@ -491,13 +523,17 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       angle_deg[order[k]] = joint.angles_deg[k];
       a.displacement[order[k]] = joint.displacements[k];
     }
-    const Rejection rejection = joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
+    const Rejection rejection = timed(&seconds->estimate, [&] {
+      return joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
+    });
     no_joint = rejection.reason;
     a.chain_failed = rejection.tracking_failed;
   }
   if (no_joint.empty()) {
-    a.fit_base = part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-    a.fit_moving = part_fit(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
+    timed(&seconds->estimate, [&] {
+      a.fit_base = part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+      a.fit_moving = part_fit(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
+    });
     const double limit = max_fit_rms(a.chain_agreement, noise);
     const FitCheck check = fit_check(a.fit_base, a.fit_moving, limit);
     if (check.worst_scan >= 0) {
@@ -605,10 +641,12 @@ void label_background(const std::vector<Scan>& all_scans, const std::vector<Poin
 ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   const Progress progress(opt.quiet);
   const int threads = std::max(1, opt.threads);
+  StageSeconds seconds;
   StagedFolder staged(opt.out_dir, opt.scan_dir);  // fails early for an output folder that may not or cannot be written
 
   // 1. read
-  ScanFolder folder = read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress);
+  ScanFolder folder =
+      timed(&seconds.read, [&] { return read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress); });
   Report report;
   report.version = opt.version;
   report.folder = opt.scan_dir;
@@ -623,14 +661,14 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
 
   // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
   progress.report("geometry", "normals and point spacing of " + std::to_string(all_scans.size()) + " scans");
-  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+  timed(&seconds.geometry, [&] { segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
     Scan& s = all_scans[i];
     s.spacing = registration::estimate_point_spacing(s.cloud.points);
     const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
                                                                 Eigen::Vector3d::Zero(), 1);
     s.cloud.normals = geometry.normals;
     s.noise = geometry.noise_sigma;
-  });
+  }); });
   std::vector<double> spacings, noises;
   for (const auto& s : all_scans) {
     spacings.push_back(s.spacing);
@@ -645,9 +683,11 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   progress.report("background", "floor, table and wall planes of " + std::to_string(all_scans.size()) + " scans");
   std::vector<PointCloud> input_clouds(all_scans.size());
   std::vector<std::vector<std::uint8_t>> background(all_scans.size());
-  segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
-    input_clouds[i] = all_scans[i].cloud;
-    background[i] = remove_background(&all_scans[i]);
+  timed(&seconds.background, [&] {
+    segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
+      input_clouds[i] = all_scans[i].cloud;
+      background[i] = remove_background(&all_scans[i]);
+    });
   });
   drop_background_only_scans(&all_scans, &input_clouds, &background, &reference, &report, progress);
 
@@ -655,7 +695,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   // roots (other_chain_roots) until one does not.
   const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
   Analysis chosen =
-      analyse_from_root(all_scans, reference, reference, spacing, noise, match_distance, threads, progress);
+      analyse_from_root(all_scans, reference, reference, spacing, noise, match_distance, threads, progress, &seconds);
   if (chosen.chain_failed) {
     const std::string from_reference = chosen.no_joint;
     std::string last_root = all_scans[reference].file, last_reason = from_reference, also_failed;
@@ -664,7 +704,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
                     all_scans[root].file);
       Analysis retry;
       try {
-        retry = analyse_from_root(all_scans, reference, root, spacing, noise, match_distance, threads, progress);
+        retry = analyse_from_root(all_scans, reference, root, spacing, noise, match_distance, threads, progress,
+                                  &seconds);
       } catch (const NoResultError& e) {  // its chain places too few scans: as failed as any
         retry.no_joint = e.what();
         retry.chain_failed = true;
@@ -725,8 +766,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     T_ref_from_moving = T_ref_from_base;
   }
   // Without a joint every point is the base's, and the moving part's fit 0.
-  const PartFit fit_base =
-      no_joint.empty() ? chosen.fit_base : part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+  const PartFit fit_base = no_joint.empty() ? chosen.fit_base : timed(&seconds.estimate, [&] {
+    return part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
+  });
   const PartFit fit_moving = no_joint.empty() ? chosen.fit_moving
                                               : PartFit{std::vector<double>(scans.size(), 0.0),
                                                         std::vector<double>(scans.size(), 0.0)};
@@ -760,15 +802,20 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
 
   // 7. meshes and files.
   progress.report("mesh", "part meshes and axis overlay");
-  ProcessOutputs out = part_outputs(scans, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing);
-  label_background(all_scans, input_clouds, background, scans, T_ref_from_base, match_distance, &out, &report);
+  ProcessOutputs out = timed(&seconds.mesh, [&] {
+    ProcessOutputs made = part_outputs(scans, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing);
+    label_background(all_scans, input_clouds, background, scans, T_ref_from_base, match_distance, &made, &report);
+    return made;
+  });
   out.report = report;
   progress.report("write", opt.out_dir);
-  write_process_outputs(staged, out);
-  staged.commit();
+  timed(&seconds.write, [&] {
+    write_process_outputs(staged, out);
+    staged.commit();
+  });
   progress.report("done", jr.has_axis ? jr.type + " joint, range " + fmt(jr.angle_range_deg, 1) + " deg"
                                        : "no joint");
-  return {report, no_joint};
+  return {report, no_joint, seconds};
 }
 
 }  // namespace jointscan::pipeline

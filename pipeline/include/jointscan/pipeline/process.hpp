@@ -48,11 +48,22 @@ struct ProcessOptions {
   std::string units = "m";  // length unit of the scans: m, cm or mm (report.json's units)
 };
 
+// Wall seconds spent in each stage of one run (docs/testing.md#bench_scale), so that a benchmark
+// can name the bottleneck. Stages 3 to 6 are summed over every chain tried (`chains`). The
+// segmenter's relabellings from part poses count as segment, the pose refinements and the
+// articulated placement as refine, the joint fits, rejection and fit check as estimate.
+struct StageSeconds {
+  double read = 0, geometry = 0, background = 0, align = 0, segment = 0, track = 0, refine = 0, estimate = 0,
+         mesh = 0, write = 0;
+  int chains = 0;
+};
+
 struct ProcessOutcome {
   Report report;
   // Empty when a joint was found. Otherwise the one-line reason why there is no joint
   // (no second part, no joint motion): the outputs are still written, with type "rigid".
   std::string no_joint_reason;
+  StageSeconds seconds;
 };
 
 // Runs every stage and writes OUT_DIR. Throws InputError for unreadable input (fewer than two
