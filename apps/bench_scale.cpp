@@ -11,9 +11,11 @@
 //     laser-1m       8 laser scans 2000 x 1500 of the cabinet (~1M points)
 //     sweep-points   8 laser scans of the cabinet at ~30k, 100k, 300k and 1M points
 //     sweep-scans    4, 8, 12 and 16 laser scans of the cabinet at ~30k points
-// A run over --timeout seconds (default 600) is stopped and shown as such.
+// A run over --timeout seconds (default 600) is stopped and shown as T/O, with the stage times
+// it had added up (the stage it was in not counted).
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -26,6 +28,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -70,6 +73,11 @@ Run run_once(const fs::path& scans, const Options& opt) {
   int fds[2];
   if (::pipe(fds) != 0) throw std::runtime_error("pipe failed");
   const fs::path out = fs::temp_directory_path() / ("bench_scale_out_" + std::to_string(::getpid()));
+  // The child's stage times so far, shared with the parent: a run stopped at the timeout still
+  // shows where its time went.
+  void* shared = ::mmap(nullptr, sizeof(StageSeconds), PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  if (shared == MAP_FAILED) throw std::runtime_error("mmap failed");
+  StageSeconds* running = new (shared) StageSeconds();
   const pid_t child = ::fork();
   if (child == 0) {
     ::close(fds[0]);
@@ -81,6 +89,7 @@ Run run_once(const fs::path& scans, const Options& opt) {
       o.out_dir = out.string();
       o.threads = opt.threads;
       o.quiet = true;
+      o.running_seconds = running;
       const auto outcome = jointscan::pipeline::process_scan_folder(o);
       report.seconds = outcome.seconds;
       report.exit = outcome.no_joint_reason.empty() ? 0 : 1;
@@ -110,12 +119,14 @@ Run run_once(const fs::path& scans, const Options& opt) {
     run.timed_out = ready == 0;
     run.exit = -1;
     run.wall_s = opt.timeout_s;
+    run.seconds = *running;  // up to the stage it was in
   }
   ::close(fds[0]);
   int status = 0;
   rusage usage{};
   ::wait4(child, &status, 0, &usage);
   run.rss_kb = usage.ru_maxrss;
+  ::munmap(shared, sizeof(StageSeconds));
   if (run.timed_out) {
     std::error_code ec;
     fs::remove_all(out, ec);

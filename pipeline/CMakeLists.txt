@@ -17,6 +17,7 @@ add_library(jointscan_pipeline
   src/report.cpp
   src/scan_folder.cpp
   src/scan_points.cpp
+  src/working_sample.cpp
 )
 target_include_directories(jointscan_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(jointscan_pipeline SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

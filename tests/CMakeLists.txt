@@ -31,7 +31,8 @@ jointscan_test(test_segmentation SOURCES test_segmentation.cpp LIBS jointscan_se
 jointscan_test(test_pipeline SOURCES test_pipeline.cpp LIBS jointscan_pipeline)
 jointscan_test(test_joint_estimate SOURCES test_joint_estimate.cpp LIBS jointscan_pipeline)
 jointscan_test(test_joint_refinement SOURCES test_joint_refinement.cpp LIBS jointscan_pipeline jointscan_simulation)
-jointscan_test(test_cli_process SOURCES test_cli_process.cpp LIBS jointscan_io jointscan_estimation jointscan_simulation nlohmann_json::nlohmann_json)
+jointscan_test(test_cli_process SOURCES test_cli_process.cpp LIBS jointscan_io jointscan_estimation jointscan_simulation nlohmann_json::nlohmann_json
+  jointscan_pipeline)
 jointscan_test(test_registration SOURCES test_registration.cpp LIBS jointscan_registration jointscan_io)
 jointscan_test(test_cli_register SOURCES test_cli_register.cpp LIBS jointscan_io jointscan_estimation nlohmann_json::nlohmann_json)
 jointscan_test(test_ml SOURCES test_ml.cpp LIBS jointscan_estimation)

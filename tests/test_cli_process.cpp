@@ -11,6 +11,7 @@
 
 #include "jointscan/estimation/rotation.hpp"
 #include "jointscan/io/ply.hpp"
+#include "jointscan/pipeline/process.hpp"
 #include "jointscan/simulation/process_score.hpp"
 #include "json_helpers.hpp"
 #include "test_helpers.hpp"
@@ -217,6 +218,34 @@ TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
   EXPECT_LE(score.position_error_fraction, 0.005);
   EXPECT_LE(score.max_angle_error_deg, 0.5);
   EXPECT_GE(score.label_accuracy, 0.95);
+}
+
+// The pliers at 1000 x 750 pixels, ~35k points a scan, processed with a working sample of 20000
+// points a scan (ProcessOptions::working_points, docs/pipeline.md#working-resolution): the stages
+// run on the density-adaptive sample, the labels still cover every input point (each its nearest
+// working point's) and the output meets the acceptance figures.
+TEST(ProcessWorkingResolution, LargeScansAreSampledAndLabelledWhole) {
+  TempDir dir("process_working");
+  const auto simulated = run_jointscan("simulate --object builtin:pliers --scans 8 --reposition --reposition-deg 15 "
+                                       "--width 1000 --height 750 -o \"" + dir.file("scans") + "\"");
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  jointscan::pipeline::ProcessOptions options;
+  options.scan_dir = dir.file("scans");
+  options.out_dir = dir.file("out");
+  options.quiet = true;
+  options.working_points = 20000;
+  const jointscan::pipeline::ProcessOutcome outcome = jointscan::pipeline::process_scan_folder(options);
+  ASSERT_TRUE(outcome.no_joint_reason.empty()) << outcome.no_joint_reason;
+  const json report = read_json(dir.path() / "out" / "report.json");
+  for (const auto& s : report["scans"]) {
+    const std::string file = s["file"];
+    const jointscan::PointCloud input = jointscan::read_ply(dir.file("scans/" + file));
+    const jointscan::PointCloud labelled = jointscan::read_ply(dir.file("out/labels/" + file));
+    EXPECT_GT(input.size(), 30000u) << file;
+    ASSERT_EQ(labelled.labels.size(), input.size()) << file;
+    EXPECT_EQ(s["points"].get<std::size_t>(), input.size()) << file;  // no background in view
+  }
+  expect_ground_truth(dir.file("scans"), dir.file("out"));
 }
 
 // The dishwasher set: the CAD dishwasher of the shared data (JOINTSCAN_SHARED_DATA_DIR), 8 scans with the door from 0

@@ -7,29 +7,10 @@
 
 namespace jointscan::pipeline {
 
-std::vector<std::uint8_t> remove_background(Scan* scan) {
-  PointCloud& cloud = scan->cloud;
+std::vector<std::uint8_t> background_mask(const std::vector<Eigen::Vector3d>& points, double noise, double spacing) {
   // On a plane: within the scan's surface tolerance (the segmentation's, process.cpp).
-  const double inlier_distance = std::max(4.0 * scan->noise, 0.5 * scan->spacing);
-  segmentation::Background background = segmentation::find_background_planes(cloud.points, inlier_distance);
-  if (background.planes.empty()) return background.mask;
-  std::vector<std::int32_t> new_index(cloud.size(), -1);
-  PointCloud object;
-  for (std::size_t k = 0; k < cloud.size(); ++k) {
-    if (background.mask[k]) continue;
-    new_index[k] = static_cast<std::int32_t>(object.points.size());
-    object.points.push_back(cloud.points[k]);
-    if (cloud.has_normals()) object.normals.push_back(cloud.normals[k]);
-  }
-  if (cloud.has_grid()) {
-    object.grid_rows = cloud.grid_rows;
-    object.grid_cols = cloud.grid_cols;
-    object.grid = cloud.grid;
-    for (auto& cell : object.grid)
-      if (cell >= 0) cell = new_index[cell];
-  }
-  cloud = std::move(object);
-  return background.mask;
+  const double inlier_distance = std::max(4.0 * noise, 0.5 * spacing);
+  return segmentation::find_background_planes(points, inlier_distance).mask;
 }
 
 std::vector<char> background_stays_with_base(const std::vector<PointCloud>& background,

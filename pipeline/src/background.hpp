@@ -19,10 +19,9 @@ namespace jointscan::pipeline {
 // fraction of its points do (a floor seen from two places overlaps in most of the view).
 constexpr double kMinStaticBackgroundFraction = 0.5;
 
-// Finds the scan's background planes and removes their points from scan->cloud (its points,
-// normals and range grid). Returns the mask of the removed points over the scan's original
-// points (all zero when there is none).
-std::vector<std::uint8_t> remove_background(Scan* scan);
+// The mask of a scan's points on its background planes (all zero when there is none), from its
+// sensor noise and point spacing.
+std::vector<std::uint8_t> background_mask(const std::vector<Eigen::Vector3d>& points, double noise, double spacing);
 
 // Per scan: whether its background (`background[i]`, points in scan i's frame) lies on the
 // other scans' background under the base poses T_ref_from_base (scans without background, or

@@ -22,6 +22,7 @@
 #include "part_alignment.hpp"
 #include "part_tracking.hpp"
 #include "scan_points.hpp"
+#include "working_sample.hpp"
 
 namespace jointscan::pipeline {
 
@@ -102,28 +103,30 @@ std::optional<ScrewFamily> screw_family(const std::string& type) {
   if (type == "prismatic") return ScrewFamily::prismatic;
   return std::nullopt;
 }
-// Stage 7's meshes: each part's mesh from every scan's points of it (organized meshing on the
-// range grid, else greedy projection) under its pose, in report order; the axis arrow spanning
-// them; every scan's points coloured by label, in the order of the folder.
-ProcessOutputs part_outputs(const std::vector<Scan>& scans, const ScanLabels& labels, const std::vector<int>& order,
+// Stage 7's meshes at full resolution: each part's mesh from every scan's points of it
+// (`labels` over full[i]->cloud; organized meshing on the range grid with edges up to 5 of the
+// whole scans' spacing `full_spacing`, else greedy projection of the working points, whose
+// normals it needs) under its pose, in report order; the axis arrow spanning them; every scan's
+// points coloured by label, in the order of the folder.
+ProcessOutputs part_outputs(const std::vector<Scan>& scans, const std::vector<const FullScan*>& full,
+                            const ScanLabels& labels, const ScanLabels& working_labels, const std::vector<int>& order,
                             const std::vector<Eigen::Isometry3d>& T_ref_from_base,
                             const std::vector<Eigen::Isometry3d>& T_ref_from_moving, const JointReport& jr,
-                            double spacing) {
+                            double spacing, double full_spacing) {
   const int n = static_cast<int>(scans.size());
   ProcessOutputs out;
-  const double max_edge = 5.0 * spacing;
   Eigen::AlignedBox3d box;
   for (int i : order) {
-    const Scan& s = scans[i];
+    const FullScan& f = *full[i];
     for (std::int32_t part : {kBase, kMoving}) {
       const auto& T = part == kBase ? T_ref_from_base[i] : T_ref_from_moving[i];
-      std::vector<std::uint8_t> keep(s.cloud.size());
-      for (std::size_t k = 0; k < keep.size(); ++k) keep[k] = labels[i][k] == part;
       PointCloud mesh;
-      if (s.cloud.has_grid()) {
-        mesh = organized_mesh(s.cloud, keep, max_edge);
+      if (f.cloud.has_grid()) {
+        std::vector<std::uint8_t> keep(f.cloud.size());
+        for (std::size_t k = 0; k < keep.size(); ++k) keep[k] = labels[i][k] == part && !f.background[k];
+        mesh = organized_mesh(f.cloud, keep, 5.0 * full_spacing);
       } else {
-        PointCloud pts = part_points(s.cloud, labels[i], part);
+        PointCloud pts = part_points(scans[i].cloud, working_labels[i], part);
         if (pts.size() >= 3) mesh = greedy_projection_mesh(pts, 4.0 * spacing);
         mesh.normals.clear();
       }
@@ -152,7 +155,7 @@ ProcessOutputs part_outputs(const std::vector<Scan>& scans, const ScanLabels& la
   // labels/<scan>.ply: every scan, in the order of the folder.
   for (int i = 0; i < n; ++i) {
     PointCloud labelled;
-    labelled.points = scans[i].cloud.points;
+    labelled.points = full[i]->cloud.points;
     labelled.labels = labels[i];
     labelled.colors.resize(labelled.size());
     for (std::size_t k = 0; k < labelled.size(); ++k)
@@ -567,9 +570,8 @@ std::vector<int> other_chain_roots(int n, int reference) {
 // Scans that hold fewer than kMinScanPoints points off their background planes (a view of the
 // floor or a wall alone) are left out with a warning, as unreadable ones are; InputError when
 // fewer than 2 remain or the reference is one of them.
-void drop_background_only_scans(std::vector<Scan>* scans, std::vector<PointCloud>* input_clouds,
-                                std::vector<std::vector<std::uint8_t>>* background, int* reference, Report* report,
-                                const Progress& progress) {
+void drop_background_only_scans(std::vector<Scan>* scans, std::vector<FullScan>* full, int* reference,
+                                Report* report, const Progress& progress) {
   std::string dropped;
   const std::string reference_file = (*scans)[*reference].file;
   for (std::size_t i = scans->size(); i-- > 0;) {
@@ -580,8 +582,7 @@ void drop_background_only_scans(std::vector<Scan>* scans, std::vector<PointCloud
                                                       " points off the background planes (floor, table, wall)"));
     dropped = (*scans)[i].file + (dropped.empty() ? "" : ", ") + dropped;
     scans->erase(scans->begin() + i);
-    input_clouds->erase(input_clouds->begin() + i);
-    background->erase(background->begin() + i);
+    full->erase(full->begin() + i);
     if (static_cast<int>(i) < *reference) --*reference;
   }
   if (dropped.empty()) return;
@@ -593,47 +594,30 @@ void drop_background_only_scans(std::vector<Scan>* scans, std::vector<PointCloud
   report->warnings.push_back(w);
 }
 
-// Each labelled scan given back its background points (background.hpp): base where they stay
-// with the base, unassigned elsewhere, each scan's count and the moved ones in the report.
-void label_background(const std::vector<Scan>& all_scans, const std::vector<PointCloud>& input_clouds,
-                      const std::vector<std::vector<std::uint8_t>>& background, const std::vector<Scan>& scans,
-                      const std::vector<Eigen::Isometry3d>& T_ref_from_base, double match_distance,
-                      ProcessOutputs* out, Report* report) {
+// The label of each placed scan's background points (background.hpp): base where they stay with
+// the base, unassigned elsewhere; each scan's count and the moved ones in the report.
+std::vector<std::int32_t> background_labels(const std::vector<Scan>& scans, const std::vector<const FullScan*>& full,
+                                            const std::vector<Eigen::Isometry3d>& T_ref_from_base,
+                                            double match_distance, Report* report) {
   std::vector<PointCloud> own(scans.size());
-  std::vector<int> input_index(scans.size());
-  for (std::size_t i = 0; i < scans.size(); ++i) {
-    input_index[i] = static_cast<int>(
-        std::find_if(all_scans.begin(), all_scans.end(), [&](const Scan& s) { return s.file == scans[i].file; }) -
-        all_scans.begin());
-    own[i] = part_points(input_clouds[input_index[i]], background[input_index[i]]);
-  }
+  for (std::size_t i = 0; i < scans.size(); ++i) own[i] = full[i]->background_sample;
   const std::vector<char> stays = background_stays_with_base(own, T_ref_from_base, match_distance);
+  std::vector<std::int32_t> label(scans.size());
   std::string listed, with_base, moved;
   for (std::size_t i = 0; i < scans.size(); ++i) {
-    if (own[i].size() == 0) continue;
-    const std::int32_t label = stays[i] ? kBase : segmentation::kUnassigned;
-    const PointCloud& input = input_clouds[input_index[i]];
-    const std::vector<std::uint8_t>& mask = background[input_index[i]];
-    PointCloud& labelled = out->labelled_scans[i].second;
-    PointCloud full;
-    full.points = input.points;
-    std::size_t object = 0;
-    for (std::size_t k = 0; k < input.size(); ++k) {
-      const bool on_background = mask[k];
-      full.labels.push_back(on_background ? label : labelled.labels[object]);
-      full.colors.push_back(on_background ? (stays[i] ? kBaseColor : kUnassignedColor) : labelled.colors[object]);
-      object += !on_background;
-    }
-    labelled = std::move(full);
+    label[i] = stays[i] ? kBase : segmentation::kUnassigned;
+    const std::size_t count = count_set(full[i]->background);
+    if (count == 0) continue;
     std::string& group = stays[i] ? with_base : moved;
     group += (group.empty() ? "" : ", ") + scans[i].file;
-    listed += (listed.empty() ? "" : ", ") + scans[i].file + " " + std::to_string(own[i].size());
+    listed += (listed.empty() ? "" : ", ") + scans[i].file + " " + std::to_string(count);
   }
-  if (listed.empty()) return;
-  report->warnings.push_back("points on background planes (floor, table, wall) left out of the parts: " + listed +
-                             (with_base.empty() ? "" : "; labelled base where they stay with it: " + with_base) +
-                             (moved.empty() ? "" : "; labelled unassigned where they do not (the object was moved "
-                                                   "on them) or no other scan shows them: " + moved));
+  if (!listed.empty())
+    report->warnings.push_back("points on background planes (floor, table, wall) left out of the parts: " + listed +
+                               (with_base.empty() ? "" : "; labelled base where they stay with it: " + with_base) +
+                               (moved.empty() ? "" : "; labelled unassigned where they do not (the object was moved "
+                                                     "on them) or no other scan shows them: " + moved));
+  return label;
 }
 
 }  // namespace
@@ -641,7 +625,9 @@ void label_background(const std::vector<Scan>& all_scans, const std::vector<Poin
 ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   const Progress progress(opt.quiet);
   const int threads = std::max(1, opt.threads);
-  StageSeconds seconds;
+  StageSeconds own_seconds;
+  StageSeconds& seconds = opt.running_seconds ? *opt.running_seconds : own_seconds;
+  seconds = StageSeconds();
   StagedFolder staged(opt.out_dir, opt.scan_dir);  // fails early for an output folder that may not or cannot be written
 
   // 1. read
@@ -653,22 +639,36 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   report.units = opt.units;
   report.warnings = folder.warnings;
   std::vector<Scan> all_scans(folder.files.size());
+  std::vector<FullScan> full(folder.files.size());
   for (std::size_t i = 0; i < all_scans.size(); ++i) {
     all_scans[i].file = folder.files[i];
-    all_scans[i].cloud = std::move(folder.clouds[i]);
+    full[i].cloud = std::move(folder.clouds[i]);
   }
   int reference = folder.reference;
+  const int n_read = static_cast<int>(all_scans.size());
 
-  // 2. geometry: spacing, normals (facing the sensor at the scan's origin), noise.
-  progress.report("geometry", "normals and point spacing of " + std::to_string(all_scans.size()) + " scans");
-  timed(&seconds.geometry, [&] { segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
-    Scan& s = all_scans[i];
-    s.spacing = registration::estimate_point_spacing(s.cloud.points);
-    const auto geometry = registration::estimate_local_geometry(s.cloud.points, 12,
-                                                                Eigen::Vector3d::Zero(), 1);
-    s.cloud.normals = geometry.normals;
-    s.noise = geometry.noise_sigma;
-  }); });
+  // 2. geometry of each whole scan: spacing and noise.
+  progress.report("geometry", "point spacing and noise of " + std::to_string(n_read) + " scans");
+  timed(&seconds.geometry, [&] {
+    segmentation::parallel_for(n_read, threads, [&](int i) {
+      full[i].spacing = registration::estimate_point_spacing(full[i].cloud.points);
+      all_scans[i].noise = registration::estimate_noise_sigma(full[i].cloud.points, 12, 4000, 1);
+    });
+  });
+
+  // 2b. background planes (background.hpp) of each whole scan: left out of every stage,
+  // labelled at the end.
+  progress.report("background", "floor, table and wall planes of " + std::to_string(n_read) + " scans");
+  timed(&seconds.background, [&] {
+    segmentation::parallel_for(n_read, threads, [&](int i) { find_background(all_scans[i].noise, &full[i]); });
+  });
+
+  // 2c. the object's working sample (working_sample.hpp), with the normals of the whole scan
+  // (facing the sensor at the scan's origin).
+  progress.report("geometry", "working sample and normals of " + std::to_string(n_read) + " scans");
+  timed(&seconds.geometry, [&] {
+    segmentation::parallel_for(n_read, threads, [&](int i) { all_scans[i] = working_scan(all_scans[i], &full[i], opt.working_points); });
+  });
   std::vector<double> spacings, noises;
   for (const auto& s : all_scans) {
     spacings.push_back(s.spacing);
@@ -678,18 +678,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
   const double spacing = spacings[spacings.size() / 2];
   const double noise = noises[noises.size() / 2];
-
-  // 2b. background planes (background.hpp): left out of every stage, labelled at the end.
-  progress.report("background", "floor, table and wall planes of " + std::to_string(all_scans.size()) + " scans");
-  std::vector<PointCloud> input_clouds(all_scans.size());
-  std::vector<std::vector<std::uint8_t>> background(all_scans.size());
-  timed(&seconds.background, [&] {
-    segmentation::parallel_for(static_cast<int>(all_scans.size()), threads, [&](int i) {
-      input_clouds[i] = all_scans[i].cloud;
-      background[i] = remove_background(&all_scans[i]);
-    });
-  });
-  drop_background_only_scans(&all_scans, &input_clouds, &background, &reference, &report, progress);
+  drop_background_only_scans(&all_scans, &full, &reference, &report, progress);
 
   // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
   // roots (other_chain_roots) until one does not.
@@ -776,6 +765,32 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   report.quality.chain_agreement = chosen.chain_agreement;
   report.quality.max_fit_rms = max_fit_rms(chosen.chain_agreement, noise);
 
+  // 7. the labels of every input point (working_sample.hpp): each point's nearest working
+  // point's, the background's from background_labels.
+  progress.report("mesh", "labels of every point, part meshes and axis overlay");
+  const int n = static_cast<int>(scans.size());
+  std::vector<const FullScan*> full_of(n);  // each placed scan as read
+  std::vector<double> full_spacings;
+  for (int i = 0; i < n; ++i) {
+    const auto k = std::find_if(all_scans.begin(), all_scans.end(), [&](const Scan& s) { return s.file == scans[i].file; });
+    full_of[i] = &full[k - all_scans.begin()];
+    full_spacings.push_back(full_of[i]->spacing);
+  }
+  std::nth_element(full_spacings.begin(), full_spacings.begin() + n / 2, full_spacings.end());
+  ScanLabels labels_full(n);
+  timed(&seconds.mesh, [&] {
+    const std::vector<std::int32_t> background_label =
+        background_labels(scans, full_of, T_ref_from_base, match_distance, &report);
+    for (int i = 0; i < n; ++i) labels_full[i] = full_labels(*full_of[i], scans[i], labels[i], background_label[i], threads);
+  });
+  // A scan's points of a part: those of the object (off the background) with its label.
+  auto object_points = [&](int i, std::int32_t part) {
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < labels_full[i].size(); ++k)
+      count += !full_of[i]->background[k] && (part < 0 || labels_full[i][k] == part);
+    return count;
+  };
+
   // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;
   for (int i : order) {
@@ -786,9 +801,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     s.noise_sigma = scans[i].noise;
     s.pose_base = T_ref_from_base[i].inverse();
     s.pose_moving = T_ref_from_moving[i].inverse();
-    s.points = labels[i].size();
-    s.points_base = count_label(labels[i], kBase);
-    s.points_moving = count_label(labels[i], kMoving);
+    s.points = object_points(i, -1);
+    s.points_base = object_points(i, kBase);
+    s.points_moving = object_points(i, kMoving);
     s.rms_base = fit_base.rms[i];
     s.rms_moving = fit_moving.rms[i];
     s.overlap_base = fit_base.overlap[i];
@@ -800,12 +815,10 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   report.base_model_points = base_model;
   report.moving_model_points = moving_model;
 
-  // 7. meshes and files.
-  progress.report("mesh", "part meshes and axis overlay");
+  // Meshes and files.
   ProcessOutputs out = timed(&seconds.mesh, [&] {
-    ProcessOutputs made = part_outputs(scans, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing);
-    label_background(all_scans, input_clouds, background, scans, T_ref_from_base, match_distance, &made, &report);
-    return made;
+    return part_outputs(scans, full_of, labels_full, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing,
+                        full_spacings[n / 2]);
   });
   out.report = report;
   progress.report("write", opt.out_dir);

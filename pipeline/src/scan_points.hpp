@@ -19,14 +19,16 @@ struct Scan {
   double spacing = 0, noise = 0;
 };
 
-// The points (with normals) of `cloud` whose index passes `keep`, in its own frame.
+// The points (with normals, where it has them) of `cloud` whose index passes `keep`, in its own
+// frame.
 template <class Keep>
 PointCloud points_where(const PointCloud& cloud, Keep keep) {
   PointCloud out;
+  const bool normals = cloud.has_normals();
   for (std::size_t k = 0; k < cloud.size(); ++k) {
     if (!keep(k)) continue;
     out.points.push_back(cloud.points[k]);
-    out.normals.push_back(cloud.normals[k]);
+    if (normals) out.normals.push_back(cloud.normals[k]);
   }
   return out;
 }

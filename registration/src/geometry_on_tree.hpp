@@ -13,6 +13,10 @@ double estimate_point_spacing(const std::vector<Eigen::Vector3d>& points, const 
 LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
                                       const KdTree& tree, int k,
                                       const Eigen::Vector3d& viewpoint, int threads);
+// Normals and boundary flags at `queries`, each from its k nearest among `points`.
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
+                                      const std::vector<Eigen::Vector3d>& queries, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads);
 double estimate_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdTree& tree, int k,
                             int max_samples, int threads);
 

@@ -183,10 +183,23 @@ LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points
 LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
                                       const KdTree& tree, int k,
                                       const Eigen::Vector3d& viewpoint, int threads) {
+  return estimate_local_geometry(points, tree, points, k, viewpoint, threads);
+}
+
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
+                                      const std::vector<Eigen::Vector3d>& queries, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads) {
+  if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
+  return estimate_local_geometry(points, KdTree(points), queries, k, viewpoint, threads);
+}
+
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
+                                      const std::vector<Eigen::Vector3d>& queries, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads) {
   if (points.size() < 3) throw std::invalid_argument("local geometry needs at least 3 points");
   k = std::clamp<int>(k, 3, static_cast<int>(points.size()));
   LocalGeometry g;
-  fit_planes(points, tree, points, k, viewpoint, threads, &g.normals, &g.boundary);
+  fit_planes(points, tree, queries, k, viewpoint, threads, &g.normals, &g.boundary);
   g.noise_sigma = quadric_noise_sigma(points, tree, k, 4000, threads);
   return g;
 }

@@ -38,16 +38,6 @@
 
 namespace jointscan::pipeline {
 
-struct ProcessOptions {
-  std::string scan_dir;
-  std::string out_dir;
-  std::string reference;  // file name of the reference scan, "" = the first one
-  int threads = 2;
-  bool quiet = false;     // no progress lines (warnings are still printed)
-  std::string version;    // jointscan_version of report.json
-  std::string units = "m";  // length unit of the scans: m, cm or mm (report.json's units)
-};
-
 // Wall seconds spent in each stage of one run (docs/testing.md#bench_scale), so that a benchmark
 // can name the bottleneck. Stages 3 to 6 are summed over every chain tried (`chains`). The
 // segmenter's relabellings from part poses count as segment, the pose refinements and the
@@ -56,6 +46,26 @@ struct StageSeconds {
   double read = 0, geometry = 0, background = 0, align = 0, segment = 0, track = 0, refine = 0, estimate = 0,
          mesh = 0, write = 0;
   int chains = 0;
+};
+
+struct ProcessOptions {
+  std::string scan_dir;
+  std::string out_dir;
+  std::string reference;  // file name of the reference scan, "" = the first one
+  int threads = 2;
+  bool quiet = false;     // no progress lines (warnings are still printed)
+  std::string version;    // jointscan_version of report.json
+  std::string units = "m";  // length unit of the scans: m, cm or mm (report.json's units)
+  // Points per scan up to which a scan is worked on whole; a larger one is sampled down to about
+  // this many (docs/pipeline.md#working-resolution). The stages' costs grow with the points (the
+  // segmentation's with the points times the scans); registration uses 4000 per scan anyway, and
+  // the labels and meshes go back to full resolution. The default lies above the largest scans of
+  // the test and evaluation sets (the dishwasher's 640 x 480 views, up to ~60k points), whose
+  // results therefore stay what they were: at 20000 the dishwasher's chain failed from every root.
+  std::size_t working_points = 80000;
+  // Where the stage times are added up while the run goes (ProcessOutcome::seconds at the end),
+  // so that a benchmark sees them in a run it stops; none when null.
+  StageSeconds* running_seconds = nullptr;
 };
 
 struct ProcessOutcome {

@@ -30,6 +30,12 @@ struct LocalGeometry {
 LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points, int k = 12,
                                       const Eigen::Vector3d& viewpoint = Eigen::Vector3d::Zero(),
                                       int threads = 2);
+// The same with the normals and boundary flags at `queries` only, each from its k nearest
+// among `points` (the noise over `points`): a sample of a scan keeps the normals and the
+// noise of the whole scan.
+LocalGeometry estimate_local_geometry(const std::vector<Eigen::Vector3d>& points,
+                                      const std::vector<Eigen::Vector3d>& queries, int k,
+                                      const Eigen::Vector3d& viewpoint, int threads);
 
 // LocalGeometry::noise_sigma alone, from quadrics at a deterministic subsample of at most
 // `max_samples` points (each over its k nearest among all points).
