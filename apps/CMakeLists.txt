@@ -42,6 +42,11 @@ if(JOINTSCAN_BUILD_BENCHMARKS)
   target_include_directories(bench_neighbours SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_link_libraries(bench_neighbours PRIVATE jointscan_io ${PCL_KDTREE_LIBRARIES})
   target_compile_definitions(bench_neighbours PRIVATE JOINTSCAN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # Stage table and peak RSS of process on sensor-sized sets, growth with points and scans (docs/testing.md).
+  add_executable(bench_scale bench_scale.cpp)
+  target_link_libraries(bench_scale PRIVATE jointscan_pipeline)
+  target_compile_definitions(bench_scale PRIVATE JOINTSCAN_EXE="$<TARGET_FILE:jointscan>")
+  add_dependencies(bench_scale jointscan)
   # How often the pipeline meets the acceptance figures (docs/testing.md) over seeds of the testdata simulations.
   # --matrix: objects x sensors x scenes x seeds (process_matrix.hpp).
   add_executable(bench_process_accuracy bench_process_accuracy.cpp process_matrix.cpp)
