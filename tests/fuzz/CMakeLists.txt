@@ -13,7 +13,7 @@ function(jointscan_fuzzer name)
   target_compile_options(${name} PRIVATE ${JOINTSCAN_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${JOINTSCAN_FUZZ_FLAGS})
   target_include_directories(${name} PRIVATE
-    ${CMAKE_SOURCE_DIR}/estimation/include ${CMAKE_SOURCE_DIR}/io/include ${CMAKE_SOURCE_DIR}/simulation/include
+    ${CMAKE_SOURCE_DIR}/core/include ${CMAKE_SOURCE_DIR}/estimation/include ${CMAKE_SOURCE_DIR}/io/include ${CMAKE_SOURCE_DIR}/simulation/include
     ${CMAKE_SOURCE_DIR}/pipeline/include)
   target_compile_definitions(${name} PRIVATE JOINTSCAN_VERSION="${PROJECT_VERSION}")
   target_link_libraries(${name} PRIVATE Eigen3::Eigen ${F_LIBS})
@@ -23,7 +23,7 @@ set(root ${CMAKE_SOURCE_DIR})
 jointscan_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp ${root}/io/src/ply.cpp ${root}/io/src/atomic_file.cpp)
 jointscan_fuzzer(fuzz_pose SOURCES fuzz_pose.cpp ${root}/estimation/src/pose_io.cpp)
 set(object_sources ${root}/simulation/src/articulated_object.cpp ${root}/simulation/src/builtin_objects.cpp
-    ${root}/simulation/src/triangle_mesh.cpp ${root}/estimation/src/rotation.cpp)
+    ${root}/simulation/src/triangle_mesh.cpp ${root}/core/src/rotation.cpp)
 jointscan_fuzzer(fuzz_object SOURCES fuzz_object.cpp ${object_sources}
   LIBS OpenMeshCore nlohmann_json::nlohmann_json)
 # urdfdom itself (and its TinyXML) is the system's, not instrumented: the fuzzer sees its
