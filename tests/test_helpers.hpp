@@ -22,6 +22,21 @@ inline std::string testdata(const std::string& relative) {
   return (std::filesystem::path(JOINTSCAN_TESTDATA_DIR) / relative).string();
 }
 
+// An object description of a drawer (docs/file-formats.md#object-description-json): a cabinet
+// shell of three boxes, the drawer of two sliding along `axis` (JSON array text, as given: the
+// reader normalises it) over 0 to 0.35 m.
+inline std::string drawer_description(const std::string& axis = "[0, -1, 0]") {
+  return R"({"name": "drawer", "units": "m",
+    "base": {"meshes": [{"box": {"min": [-0.3, 0, 0], "max": [0.3, 0.5, 0.02]}},
+                        {"box": {"min": [-0.3, 0.48, 0], "max": [0.3, 0.5, 0.3]}},
+                        {"box": {"min": [-0.3, 0, 0.28], "max": [0.3, 0.5, 0.3]}}]},
+    "moving": {"meshes": [{"box": {"min": [-0.25, 0.01, 0.03], "max": [0.25, 0.45, 0.2]}},
+                          {"box": {"min": [-0.29, -0.02, 0.02], "max": [0.29, 0.01, 0.27]}}]},
+    "joint": {"type": "prismatic", "axis": )" +
+         axis + R"(, "range": [0, 0.35]},
+    "view": {"direction": [0.4, -1, 0.9]}})";
+}
+
 // A fresh empty folder under the system temp dir, removed when the object dies.
 class TempDir {
  public:

@@ -28,14 +28,7 @@ Matrix4d homogeneous(const json& m) { return matrix_from_json(m); }
 class PrismaticScore : public ::testing::Test {
  protected:
   void SetUp() override {
-    std::ofstream(dir.file("drawer.json")) << R"({"name": "drawer", "units": "m",
-      "base": {"meshes": [{"box": {"min": [-0.3, 0, 0], "max": [0.3, 0.5, 0.02]}},
-                          {"box": {"min": [-0.3, 0.48, 0], "max": [0.3, 0.5, 0.3]}},
-                          {"box": {"min": [-0.3, 0, 0.28], "max": [0.3, 0.5, 0.3]}}]},
-      "moving": {"meshes": [{"box": {"min": [-0.25, 0.01, 0.03], "max": [0.25, 0.45, 0.2]}},
-                            {"box": {"min": [-0.29, -0.02, 0.02], "max": [0.29, 0.01, 0.27]}}]},
-      "joint": {"type": "prismatic", "axis": [0, -1, 0], "range": [0, 0.35]},
-      "view": {"direction": [0.4, -1, 0.9]}})";
+    std::ofstream(dir.file("drawer.json")) << jointscan::test::drawer_description();
     const ArticulatedObject object = load_object_description(dir.file("drawer.json"));
     ScanPlan plan;
     plan.joint_values = {0.05, 0.15, 0.3};

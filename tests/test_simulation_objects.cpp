@@ -242,14 +242,7 @@ TEST(ScanSession, GroundTruthMapsCabinetScansOntoTheReference) {
 TEST(ScanSession, GroundTruthMapsPrismaticScansOntoTheReference) {
   test::TempDir dir("sim_prismatic");
   const std::string path = dir.file("drawer.json");
-  std::ofstream(path) << R"({"name": "drawer", "units": "m",
-    "base": {"meshes": [{"box": {"min": [-0.3, 0, 0], "max": [0.3, 0.5, 0.02]}},
-                        {"box": {"min": [-0.3, 0.48, 0], "max": [0.3, 0.5, 0.3]}},
-                        {"box": {"min": [-0.3, 0, 0.28], "max": [0.3, 0.5, 0.3]}}]},
-    "moving": {"meshes": [{"box": {"min": [-0.25, 0.01, 0.03], "max": [0.25, 0.45, 0.2]}},
-                          {"box": {"min": [-0.29, -0.02, 0.02], "max": [0.29, 0.01, 0.27]}}]},
-    "joint": {"type": "prismatic", "axis": [0, -2, 0], "range": [0, 0.35]},
-    "view": {"direction": [0.4, -1, 0.9]}})";
+  std::ofstream(path) << test::drawer_description("[0, -2, 0]");  // not unit: normalised on reading
   const ArticulatedObject o = load_object_description(path);
   EXPECT_NEAR(o.joint.axis.y(), -1.0, 1e-12);  // normalized
   ScanPlan plan;
