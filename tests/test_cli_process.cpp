@@ -220,6 +220,23 @@ TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
   EXPECT_GE(score.label_accuracy, 0.95);
 }
 
+// The laptop seen by a structured-light camera (simulate --sensor structured-light, seed 2): its
+// keyboard and lid are flat, and each slides along its plane as it is registered, so that the
+// joint from the part poses fixes the axis's position to 2.9% of the object's size (1 sigma) and
+// puts the axis 9.2 deg and 5.3% of the diagonal off the truth. An axis the poses fix no better
+// than kMaxAxisPointSigmaFraction (docs/pipeline.md#joint-decisions) is no result, from every
+// chain root, rather than a wrong answer.
+TEST(ProcessDepthCamera, AnAxisThePosesDoNotFixIsNoResult) {
+  TempDir dir("process_flat_parts");
+  const auto result = simulate_and_process(
+      dir, "--object builtin:laptop --sensor structured-light --width 320 --height 240 --seed 2");
+  EXPECT_EQ(result.exit_code, 1) << result.err;
+  EXPECT_NE(result.err.find("the part poses do not determine the joint: the revolute axis's position is uncertain by"),
+            std::string::npos) << result.err;
+  const json report = read_json(dir.path() / "out" / "report.json");
+  EXPECT_EQ(report["joint"]["type"], "rigid");
+}
+
 // The pliers at 1000 x 750 pixels, ~35k points a scan, processed with a working sample of 20000
 // points a scan (ProcessOptions::working_points, docs/pipeline.md#working-resolution): the stages
 // run on the density-adaptive sample, the labels still cover every input point (each its nearest

@@ -43,9 +43,12 @@ constexpr double kSmallJointRangeDeg = 15.0;
 // on its surfaces, the joint would put it off them (good tracking: a tenth of one).
 constexpr double kMaxJointResidualMatches = 1.0;
 // An axis whose point the part poses fix only to this fraction of the object's size (1 sigma,
-// of the reference scan's bounding-box diagonal) is no result: a helical or cylindrical joint
-// fits the poses of a failed tracking with an axis anywhere (good tracking: under 1%).
-constexpr double kMaxAxisPointSigmaFraction = 0.05;
+// of the bounding-box diagonal of the reference scan's points of both parts) is no result: a
+// helical or cylindrical joint fits the poses of a failed tracking with an axis anywhere, and
+// flat parts that slide along their planes as they are registered (a laptop seen by a depth
+// camera) give an axis whose point the slides move. Results that meet the acceptance figures
+// had at most 0.95%, answers beyond twice the figures 0.5-15% (docs/pipeline.md#joint-decisions).
+constexpr double kMaxAxisPointSigmaFraction = 0.015;
 // A scan whose part lies farther from the other scans' points of it (RMS, part_fit) than this
 // many sensor-noise sigmas, or this many times the chain's agreement where that is more
 // (max_fit_rms), has its part poses wrong: no joint from them.
@@ -215,7 +218,7 @@ struct Rejection {
   bool tracking_failed = false;  // the reason is a failed part tracking (another chain root may do)
 };
 Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part, const std::vector<Scan>& scans,
-                          int r, const std::vector<int>& order, double match_distance,
+                          const std::vector<std::int32_t>& reference_labels, int r, const std::vector<int>& order, double match_distance,
                           std::vector<std::string>* warnings) {
   // A prismatic joint's motion is a translation: its selection over rigid is the evidence.
   const bool translates = joint.type == "prismatic";
@@ -268,8 +271,11 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
     warnings->push_back("the joint does not explain the part poses of " + outliers +
                         " (outliers, left out of the estimate)");
   if (joint.has_axis) {
+    // The object's size: the reference scan's points of the two parts (not a table or floor in
+    // view, nor stray returns).
     Eigen::AlignedBox3d box;
-    for (const auto& p : scans[r].cloud.points) box.extend(p);
+    for (std::size_t k = 0; k < scans[r].cloud.points.size(); ++k)
+      if (reference_labels[k] == kBase || reference_labels[k] == kMoving) box.extend(scans[r].cloud.points[k]);
     const double size = box.diagonal().norm();
     if (!(joint.uncertainty_center <= kMaxAxisPointSigmaFraction * size))
       return {"the part poses do not determine the joint: the " + joint.type +
@@ -527,7 +533,7 @@ Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root
       a.displacement[order[k]] = joint.displacements[k];
     }
     const Rejection rejection = timed(&seconds->estimate, [&] {
-      return joint_rejection(joint, moving_part, scans, r, order, match_distance, &a.warnings);
+      return joint_rejection(joint, moving_part, scans, labels[r], r, order, match_distance, &a.warnings);
     });
     no_joint = rejection.reason;
     a.chain_failed = rejection.tracking_failed;
