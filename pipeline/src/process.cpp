@@ -343,217 +343,279 @@ struct Analysis {
   bool chain_failed = false;      // no_joint is a failed tracking, which a chain from another root may avoid
   std::vector<std::string> warnings;  // for the report and stderr, if this chain is the one chosen
 };
+// What every stage of one chain's analysis reads (analyse_from_root).
+struct ChainContext {
+  const std::vector<Scan>& all;
+  int reference;
+  double spacing, noise, match_distance;
+  int threads;
+  const Progress& progress;
+  StageSeconds* seconds;
+};
+
+// Stage 3: every scan's dominant part aligned onto all[root] (base_chain.hpp); the scans it
+// places go to a->scans, with their base poses (the root's frame until stage 5 moves it).
+// Returns the root's index among them, or -1 when the chain does not place the reference.
+int chain_from_root(const ChainContext& c, int root, Analysis* a) {
+  const BaseChain chain = timed(&c.seconds->align, [&] {
+    return align_base_chain(c.all, root, c.spacing, c.match_distance, c.threads, c.progress, &a->warnings);
+  });
+  a->chain_agreement = chain_agreement(chain);
+  if (!chain.placed[c.reference]) {
+    a->no_joint = "the chain from " + c.all[root].file + " does not place the reference scan " + c.all[c.reference].file;
+    a->chain_failed = true;
+    return -1;
+  }
+  int placed_root = 0;
+  for (std::size_t i = 0; i < c.all.size(); ++i) {
+    if (!chain.placed[i]) continue;
+    if (static_cast<int>(i) == c.reference) a->r = static_cast<int>(a->scans.size());
+    if (static_cast<int>(i) == root) placed_root = static_cast<int>(a->scans.size());
+    a->scans.push_back(c.all[i]);
+    a->T_ref_from_base.push_back(chain.T_root_from_base[i]);
+  }
+  return placed_root;
+}
+
+// Stage 4's segmenter, and its labels from the part poses (after stage 4, from both parts').
+class Relabeller {
+ public:
+  Relabeller(const ChainContext& c, const segmentation::SegmentationScale& scale, Analysis* a)
+      : seconds_(c.seconds), a_(a) {
+    const int n = static_cast<int>(a->scans.size());
+    std::vector<segmentation::ScanGeometry> geometry(n);
+    for (int i = 0; i < n; ++i) geometry[i] = {a->scans[i].cloud.points, a->scans[i].cloud.normals};
+    timed(&seconds_->segment, [&] {
+      segmenter_ = std::make_unique<segmentation::MotionSegmenter>(std::move(geometry), scale, c.threads);
+      a->labels = segmenter_->label_from_base_alignment(a->T_ref_from_base);
+      return 0;
+    });
+  }
+  void operator()() const {
+    a_->labels = timed(&seconds_->segment, [&] {
+      return segmenter_->label_from_part_poses(a_->T_ref_from_base, a_->T_ref_from_moving);
+    });
+  }
+
+ private:
+  StageSeconds* seconds_;
+  Analysis* a_;
+  std::unique_ptr<segmentation::MotionSegmenter> segmenter_;
+};
+
+// Stage 4's test: too few points move against the base (or none in the root) for a second part.
+void check_second_part(int root, Analysis* a) {
+  std::size_t total_points = 0, moving_points = 0;
+  for (const auto& l : a->labels) {
+    total_points += l.size();
+    moving_points += count_label(l, kMoving);
+  }
+  if (moving_points < kMinMovingFraction * total_points || count_label(a->labels[root], kMoving) < kMinScanPoints)
+    a->no_joint = "no second part found: " + fmt(100.0 * moving_points / total_points, 1) +
+                  "% of the points move relative to the base";
+}
+
+// Stage 5: the moving part tracked across scans from the root (part_tracking.hpp); then each
+// part's poses refined on the other scans' points of that part, which also moves the gauge from
+// the root to the reference (its poses become the identity), and labels from the poses.
+void track_and_refine(const ChainContext& c, int root, const Relabeller& relabel, Analysis* a) {
+  a->T_ref_from_moving = a->T_ref_from_base;
+  if (!a->no_joint.empty()) return;
+  const TrackedPart tracked = timed(&c.seconds->track, [&] {
+    return track_moving_part(a->scans, a->labels, root, a->T_ref_from_base, c.spacing, c.match_distance, c.threads,
+                             c.progress, &a->T_ref_from_moving, &a->warnings);
+  });
+  a->no_joint = tracked.no_joint;
+  if (a->no_joint.empty() && !tracked.found[a->r])
+    a->no_joint = "the moving part tracked from " + a->scans[root].file + " was not found in the reference scan";
+  a->chain_failed = !a->no_joint.empty();
+  if (!a->no_joint.empty()) return;
+  c.progress.report("refine", "part poses and labels");
+  timed(&c.seconds->refine, [&] {
+    refine_part_poses(a->scans, a->labels, kBase, a->r, c.threads, c.match_distance, &a->T_ref_from_base);
+    refine_part_poses(a->scans, a->labels, kMoving, a->r, c.threads, c.match_distance, &a->T_ref_from_moving);
+  });
+  relabel();
+}
+
+// Every scan's part samples under the current labels.
+std::vector<PartSamples> all_part_samples(const Analysis& a) {
+  std::vector<PartSamples> samples;
+  for (std::size_t i = 0; i < a.scans.size(); ++i) samples.push_back(part_samples(a.scans[i].cloud, a.labels[i]));
+  return samples;
+}
+
+// The joint from the relative poses of a.order (the reference first), its axis point nearest
+// the reference's moving part. Two scans: the one relative motion's covariance, from both parts'
+// registrations at the current poses (joint_refinement.hpp).
+JointEstimate estimate_from_poses(const ChainContext& c, const Analysis& a, const JointRefinementOptions& together,
+                                  const Spread& moving_part) {
+  return timed(&c.seconds->estimate, [&] {
+    std::vector<RigidPose> poses;
+    for (int i : a.order) {
+      const Eigen::Isometry3d T_base_from_moving = a.T_ref_from_base[i] * a.T_ref_from_moving[i].inverse();
+      poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
+    }
+    c.progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
+    PoseCovariance covariance = PoseCovariance::Zero();
+    if (a.order.size() == 2) {
+      const int s = a.order[1];
+      const PartPoseUncertainty u =
+          part_pose_uncertainties(all_part_samples(a), a.r, together, a.T_ref_from_base, a.T_ref_from_moving)[s];
+      covariance = relative_pose_covariance(a.T_ref_from_base[s], a.T_ref_from_moving[s], u.base.covariance,
+                                            u.moving.covariance);
+    }
+    return estimate_joint(poses, moving_part.centroid, covariance, moving_part.rms_radius);
+  });
+}
+
+// Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
+// the scans the joint does not explain have their moving part put where it takes it, and a scan
+// whose parts lie on the wrong faces is moved where both parts fit at once. Returns whether a
+// scan moved.
+bool place_under_revolute_joint(const ChainContext& c, Analysis* a) {
+  c.progress.report("place", "every scan as one articulated object under the revolute joint");
+  const int n = static_cast<int>(a->scans.size());
+  std::vector<char> off_joint(n, 0);
+  for (std::size_t k = 0; k < a->order.size(); ++k) off_joint[a->order[k]] = is_outlier(a->joint, k);
+  const int changed = timed(&c.seconds->refine, [&] {
+    return place_under_joint(a->scans, a->labels, a->r,
+                             {ScrewFamily::revolute, a->joint.axis_base, a->joint.center_base, 0.0}, off_joint,
+                             c.match_distance, c.threads, kPlacementSweeps, &a->T_ref_from_base, &a->T_ref_from_moving);
+  });
+  return changed > 0;
+}
+
+// The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses it
+// explains (`explained`, the reference first: a scan whose part the tracking lost would be
+// laundered into a wrong joint value); the fit, where one ran.
+std::optional<JointRefinement> refine_under_joint(const ChainContext& c, const std::vector<int>& explained,
+                                                  const JointRefinementOptions& together, Analysis* a) {
+  const std::optional<ScrewFamily> family = screw_family(a->joint.type);
+  if (!family || explained.size() < 3 || explained[0] != a->r) return std::nullopt;
+  c.progress.report("constrain", "part poses of " + std::to_string(explained.size()) + " scans under the " +
+                                     a->joint.type + " joint");
+  std::vector<PartSamples> samples;
+  std::vector<Eigen::Isometry3d> base, moving;
+  for (int i : explained) {
+    samples.push_back(part_samples(a->scans[i].cloud, a->labels[i]));
+    base.push_back(a->T_ref_from_base[i]);
+    moving.push_back(a->T_ref_from_moving[i]);
+  }
+  JointRefinement refined = timed(&c.seconds->refine, [&] {
+    return refine_with_joint(samples, 0, base, moving, {*family, a->joint.axis_base, a->joint.center_base, 0.0},
+                             together);
+  });
+  for (std::size_t k = 0; k < explained.size(); ++k) {
+    a->T_ref_from_base[explained[k]] = refined.T_ref_from_base[k];
+    a->T_ref_from_moving[explained[k]] = refined.T_ref_from_moving[k];
+  }
+  return refined;
+}
+
+// Both parts' poses refined free of the joint on every scan, for the estimate: its error bars
+// need poses that scatter as the scans do. Returns how far that moves a part (RMS over its
+// points, the worst scan).
+double refine_free_of_joint(const ChainContext& c, const JointRefinementOptions& together, Analysis* a) {
+  c.progress.report("refine", "part poses of " + std::to_string(a->scans.size()) + " scans together");
+  return timed(&c.seconds->refine, [&] {
+    const std::vector<PartSamples> samples = all_part_samples(*a);
+    const std::vector<Eigen::Isometry3d> held_base = a->T_ref_from_base, held_moving = a->T_ref_from_moving;
+    refine_parts_together(samples, a->r, together, &a->T_ref_from_base, &a->T_ref_from_moving);
+    double free_move = 0;
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      free_move = std::max({free_move, rms_displacement(samples[i].base, held_base[i], a->T_ref_from_base[i]),
+                            rms_displacement(samples[i].moving, held_moving[i], a->T_ref_from_moving[i])});
+    return free_move;
+  });
+}
+
+// Stage 6: the joint from the relative poses, the reference first; the scans placed under it,
+// the poses refined under it and then free of it, the joint again from those, and its
+// rejection tests (joint_rejection).
+void estimate_refined_joint(const ChainContext& c, const segmentation::SegmentationScale& scale,
+                            const Relabeller& relabel, Analysis* a) {
+  const int n = static_cast<int>(a->scans.size());
+  a->order = {a->r};
+  for (int i = 0; i < n; ++i)
+    if (i != a->r) a->order.push_back(i);
+  a->angle_deg.assign(n, 0.0);
+  a->displacement.assign(n, 0.0);
+  if (!a->no_joint.empty()) return;
+  // The reference scan's moving points under the current labels: their centroid (reference
+  // frame; the estimate's reference point, report.json's axis point nearest it) and RMS radius about it.
+  auto moving_spread = [&] { return spread_of(part_points(a->scans[a->r].cloud, a->labels[a->r], kMoving).points); };
+  Spread moving_part = moving_spread();
+  JointRefinementOptions together;
+  together.match_distance = c.match_distance;
+  together.residual_scale = scale.surface_tolerance;
+  together.threads = c.threads;
+  a->joint = estimate_from_poses(c, *a, together, moving_part);
+  if (a->joint.type == "revolute" && place_under_revolute_joint(c, a)) {
+    relabel();
+    a->joint = estimate_from_poses(c, *a, together, moving_part);
+  }
+  std::vector<int> explained;  // scans, the reference first
+  for (std::size_t k = 0; k < a->order.size(); ++k)
+    if (!is_outlier(a->joint, k)) explained.push_back(a->order[k]);
+  const std::optional<JointRefinement> constrained = refine_under_joint(c, explained, together, a);
+  if (constrained) relabel();
+  const double free_move = refine_free_of_joint(c, together, a);
+  moving_part = moving_spread();
+  const std::string constrained_type = a->joint.type;
+  a->joint = estimate_from_poses(c, *a, together, moving_part);
+  if (constrained && a->joint.type == constrained_type && a->joint.has_axis)
+    prefer_constrained_joint(*constrained, explained, a->order, moving_part.centroid, free_move, c.noise, &a->joint,
+                             &a->warnings);
+  for (std::size_t k = 0; k < a->order.size(); ++k) {
+    a->angle_deg[a->order[k]] = a->joint.angles_deg[k];
+    a->displacement[a->order[k]] = a->joint.displacements[k];
+  }
+  const Rejection rejection = timed(&c.seconds->estimate, [&] {
+    return joint_rejection(a->joint, moving_part, a->scans, a->labels[a->r], a->r, a->order, c.match_distance,
+                           &a->warnings);
+  });
+  a->no_joint = rejection.reason;
+  a->chain_failed = rejection.tracking_failed;
+}
+
+// The fit check (fit_check) on the joint that stands.
+void check_part_fits(const ChainContext& c, Analysis* a) {
+  timed(&c.seconds->estimate, [&] {
+    a->fit_base = part_fit(a->scans, a->labels, kBase, a->T_ref_from_base, c.match_distance, c.threads);
+    a->fit_moving = part_fit(a->scans, a->labels, kMoving, a->T_ref_from_moving, c.match_distance, c.threads);
+    return 0;
+  });
+  const double limit = max_fit_rms(a->chain_agreement, c.noise);
+  const FitCheck check = fit_check(a->fit_base, a->fit_moving, limit);
+  if (check.worst_scan < 0) return;
+  a->no_joint = "the part poses do not put the parts on each other's scans: " + a->scans[check.worst_scan].file + "'s " +
+                (check.worst_is_base ? "base" : "moving part") + " lies " + fmt(check.worst_rms / c.noise, 1) +
+                " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(limit / c.noise, 1) +
+                " where the poses are right: " + fmt(kMaxFitRmsNoise, 1) + ", or the neighbouring scans' agreement, " +
+                fmt(a->chain_agreement / c.noise, 1) + "), the part tracking failed";
+  a->chain_failed = true;
+}
+
+// Stages 3 to 6 of the chain rooted at all[root] (Analysis), in their order.
 Analysis analyse_from_root(const std::vector<Scan>& all, int reference, int root, double spacing, double noise,
                            double match_distance, int threads, const Progress& progress, StageSeconds* seconds) {
+  const ChainContext c{all, reference, spacing, noise, match_distance, threads, progress, seconds};
   Analysis a;
   ++seconds->chains;
-  // 3. align every scan's dominant part onto the root (base_chain.hpp); the scans it places.
-  const BaseChain chain = timed(&seconds->align, [&] {
-    return align_base_chain(all, root, spacing, match_distance, threads, progress, &a.warnings);
-  });
-  a.chain_agreement = chain_agreement(chain);
-  if (!chain.placed[reference]) {
-    a.no_joint = "the chain from " + all[root].file + " does not place the reference scan " + all[reference].file;
-    a.chain_failed = true;
-    return a;
-  }
-  std::vector<Scan>& scans = a.scans;
-  std::vector<Eigen::Isometry3d>& T_ref_from_base = a.T_ref_from_base;
-  int r = 0;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (!chain.placed[i]) continue;
-    if (static_cast<int>(i) == reference) r = static_cast<int>(scans.size());
-    if (static_cast<int>(i) == root) root = static_cast<int>(scans.size());
-    scans.push_back(all[i]);
-    T_ref_from_base.push_back(chain.T_root_from_base[i]);  // the root's frame until stage 5 moves it
-  }
-  a.r = r;
-  const int n = static_cast<int>(scans.size());
-
+  const int placed_root = chain_from_root(c, root, &a);
+  if (placed_root < 0) return a;
   // 4. segment by differencing against every other scan.
+  const int n = static_cast<int>(a.scans.size());
   progress.report("segment", "motion evidence over " + std::to_string(n * (n - 1)) + " scan pairs");
   segmentation::SegmentationScale scale;
   scale.point_spacing = spacing;
   scale.surface_tolerance = std::max(4.0 * noise, 0.5 * spacing);
-  std::vector<Eigen::Isometry3d>& T_ref_from_moving = a.T_ref_from_moving;
-  std::vector<segmentation::ScanGeometry> geometry(n);
-  for (int i = 0; i < n; ++i) geometry[i] = {scans[i].cloud.points, scans[i].cloud.normals};
-  ScanLabels& labels = a.labels;
-  const auto segmenter = timed(&seconds->segment, [&] {
-    auto made = std::make_unique<segmentation::MotionSegmenter>(std::move(geometry), scale, threads);
-    labels = made->label_from_base_alignment(T_ref_from_base);
-    return made;
-  });
-  auto relabel = [&] {
-    labels = timed(&seconds->segment,
-                   [&] { return segmenter->label_from_part_poses(T_ref_from_base, T_ref_from_moving); });
-  };
-
-  std::size_t total_points = 0, moving_points = 0;
-  for (int i = 0; i < n; ++i) {
-    total_points += labels[i].size();
-    moving_points += count_label(labels[i], kMoving);
-  }
-  std::string& no_joint = a.no_joint;
-  if (moving_points < kMinMovingFraction * total_points ||
-      count_label(labels[root], kMoving) < kMinScanPoints)
-    no_joint = "no second part found: " + fmt(100.0 * moving_points / total_points, 1) +
-               "% of the points move relative to the base";
-
-  // 5. track the moving part across scans from the root (part_tracking.hpp); then each part's
-  // poses refined on the other scans' points of that part, which also moves the gauge from the
-  // root to the reference (its poses become the identity), and labels from the poses.
-  T_ref_from_moving = T_ref_from_base;
-  if (no_joint.empty()) {
-    const TrackedPart tracked = timed(&seconds->track, [&] {
-      return track_moving_part(scans, labels, root, T_ref_from_base, spacing, match_distance, threads, progress,
-                               &T_ref_from_moving, &a.warnings);
-    });
-    no_joint = tracked.no_joint;
-    if (no_joint.empty() && !tracked.found[r])
-      no_joint = "the moving part tracked from " + scans[root].file + " was not found in the reference scan";
-    a.chain_failed = !no_joint.empty();
-  }
-  if (no_joint.empty()) {
-    progress.report("refine", "part poses and labels");
-    timed(&seconds->refine, [&] {
-      refine_part_poses(scans, labels, kBase, r, threads, match_distance, &T_ref_from_base);
-      refine_part_poses(scans, labels, kMoving, r, threads, match_distance, &T_ref_from_moving);
-    });
-    relabel();
-  }
-
-  // 6. the joint from the relative poses, the reference first.
-  std::vector<int>& order = a.order;
-  order = {r};
-  for (int i = 0; i < n; ++i)
-    if (i != r) order.push_back(i);
-  // The reference scan's moving points under the current labels: their centroid (reference
-  // frame; the estimate's reference point, report.json's axis point nearest it) and RMS radius about it.
-  auto moving_spread = [&] { return spread_of(part_points(scans[r].cloud, labels[r], kMoving).points); };
-  Spread moving_part = moving_spread();
-  JointEstimate& joint = a.joint;
-  std::vector<double>& angle_deg = a.angle_deg;
-  angle_deg.assign(n, 0.0);
-  a.displacement.assign(n, 0.0);
-  if (no_joint.empty()) {
-    JointRefinementOptions together;
-    together.match_distance = match_distance;
-    together.residual_scale = scale.surface_tolerance;
-    together.threads = threads;
-    auto estimate = [&] { return timed(&seconds->estimate, [&] {
-      std::vector<RigidPose> poses;
-      for (int i : order) {
-        const Eigen::Isometry3d T_base_from_moving = T_ref_from_base[i] * T_ref_from_moving[i].inverse();
-        poses.push_back({T_base_from_moving.linear(), T_base_from_moving.translation()});
-      }
-      progress.report("estimate", "joint from " + std::to_string(poses.size()) + " relative poses");
-      // Two scans: the one relative motion's covariance, from both parts' registrations at the
-      // current poses (joint_refinement.hpp).
-      PoseCovariance covariance = PoseCovariance::Zero();
-      if (order.size() == 2) {
-        std::vector<PartSamples> samples;
-        for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
-        const int s = order[1];
-        const PartPoseUncertainty u =
-            part_pose_uncertainties(samples, r, together, T_ref_from_base, T_ref_from_moving)[s];
-        covariance = relative_pose_covariance(T_ref_from_base[s], T_ref_from_moving[s], u.base.covariance,
-                                              u.moving.covariance);
-      }
-      return estimate_joint(poses, moving_part.centroid, covariance, moving_part.rms_radius);
-    }); };
-    joint = estimate();
-    // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
-    // the scans the joint does not explain have their moving part put where it takes it, and a
-    // scan whose parts lie on the wrong faces is moved where both parts fit at once; then the
-    // joint again, from the new poses and labels.
-    if (joint.type == "revolute") {
-      progress.report("place", "every scan as one articulated object under the revolute joint");
-      std::vector<char> off_joint(n, 0);
-      for (std::size_t k = 0; k < order.size(); ++k) off_joint[order[k]] = is_outlier(joint, k);
-      const int changed = timed(&seconds->refine, [&] {
-        return place_under_joint(scans, labels, r, {ScrewFamily::revolute, joint.axis_base, joint.center_base, 0.0},
-                                 off_joint, match_distance, threads, kPlacementSweeps, &T_ref_from_base,
-                                 &T_ref_from_moving);
-      });
-      if (changed > 0) {
-        relabel();
-        joint = estimate();
-      }
-    }
-    // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses
-    // it explains (a scan whose part the tracking lost would be laundered into a wrong joint
-    // value), and labels from them; then both parts' poses refined free of the joint on every
-    // scan, for the estimate: its error bars need poses that scatter as the scans do.
-    std::vector<int> explained;  // scans, the reference first
-    for (std::size_t k = 0; k < order.size(); ++k)
-      if (!is_outlier(joint, k)) explained.push_back(order[k]);
-    const std::optional<ScrewFamily> family = screw_family(joint.type);
-    std::optional<JointRefinement> constrained;  // the joint-constrained fit, where one ran
-    if (family && explained.size() >= 3 && explained[0] == r) {
-      progress.report("constrain", "part poses of " + std::to_string(explained.size()) + " scans under the " +
-                                       joint.type + " joint");
-      std::vector<PartSamples> samples;
-      std::vector<Eigen::Isometry3d> base, moving;
-      for (int i : explained) {
-        samples.push_back(part_samples(scans[i].cloud, labels[i]));
-        base.push_back(T_ref_from_base[i]);
-        moving.push_back(T_ref_from_moving[i]);
-      }
-      constrained = timed(&seconds->refine, [&] {
-        return refine_with_joint(samples, 0, base, moving, {*family, joint.axis_base, joint.center_base, 0.0},
-                                 together);
-      });
-      const JointRefinement& refined = *constrained;
-      for (std::size_t k = 0; k < explained.size(); ++k) {
-        T_ref_from_base[explained[k]] = refined.T_ref_from_base[k];
-        T_ref_from_moving[explained[k]] = refined.T_ref_from_moving[k];
-      }
-      relabel();
-    }
-    progress.report("refine", "part poses of " + std::to_string(n) + " scans together");
-    double free_move = 0;  // how far that moves a part (RMS over its points, the worst scan)
-    timed(&seconds->refine, [&] {
-      std::vector<PartSamples> samples;
-      for (int i = 0; i < n; ++i) samples.push_back(part_samples(scans[i].cloud, labels[i]));
-      const std::vector<Eigen::Isometry3d> held_base = T_ref_from_base, held_moving = T_ref_from_moving;
-      refine_parts_together(samples, r, together, &T_ref_from_base, &T_ref_from_moving);
-      for (int i = 0; i < n; ++i)
-        free_move = std::max({free_move, rms_displacement(samples[i].base, held_base[i], T_ref_from_base[i]),
-                              rms_displacement(samples[i].moving, held_moving[i], T_ref_from_moving[i])});
-    });
-    moving_part = moving_spread();
-    const std::string constrained_type = joint.type;
-    joint = estimate();
-    if (constrained && joint.type == constrained_type && joint.has_axis)
-      prefer_constrained_joint(*constrained, explained, order, moving_part.centroid, free_move, noise, &joint,
-                               &a.warnings);
-    for (std::size_t k = 0; k < order.size(); ++k) {
-      angle_deg[order[k]] = joint.angles_deg[k];
-      a.displacement[order[k]] = joint.displacements[k];
-    }
-    const Rejection rejection = timed(&seconds->estimate, [&] {
-      return joint_rejection(joint, moving_part, scans, labels[r], r, order, match_distance, &a.warnings);
-    });
-    no_joint = rejection.reason;
-    a.chain_failed = rejection.tracking_failed;
-  }
-  if (no_joint.empty()) {
-    timed(&seconds->estimate, [&] {
-      a.fit_base = part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-      a.fit_moving = part_fit(scans, labels, kMoving, T_ref_from_moving, match_distance, threads);
-    });
-    const double limit = max_fit_rms(a.chain_agreement, noise);
-    const FitCheck check = fit_check(a.fit_base, a.fit_moving, limit);
-    if (check.worst_scan >= 0) {
-      no_joint = "the part poses do not put the parts on each other's scans: " + scans[check.worst_scan].file + "'s " +
-                 (check.worst_is_base ? "base" : "moving part") + " lies " + fmt(check.worst_rms / noise, 1) +
-                 " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(limit / noise, 1) +
-                 " where the poses are right: " + fmt(kMaxFitRmsNoise, 1) + ", or the neighbouring scans' agreement, " +
-                 fmt(a.chain_agreement / noise, 1) + "), the part tracking failed";
-      a.chain_failed = true;
-    }
-  }
+  const Relabeller relabel(c, scale, &a);
+  check_second_part(placed_root, &a);
+  track_and_refine(c, placed_root, relabel, &a);
+  estimate_refined_joint(c, scale, relabel, &a);
+  if (a.no_joint.empty()) check_part_fits(c, &a);
   return a;
 }
 
