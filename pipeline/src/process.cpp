@@ -688,71 +688,74 @@ std::vector<std::int32_t> background_labels(const std::vector<Scan>& scans, cons
   return label;
 }
 
-}  // namespace
-
-ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
-  const Progress progress(opt.quiet);
-  const int threads = std::max(1, opt.threads);
-  StageSeconds own_seconds;
-  StageSeconds& seconds = opt.running_seconds ? *opt.running_seconds : own_seconds;
-  seconds = StageSeconds();
-  StagedFolder staged(opt.out_dir, opt.scan_dir);  // fails early for an output folder that may not or cannot be written
-
+// Stages 1 and 2 (process.hpp): the scans read, their spacing and noise, their background
+// planes and working samples; the scans with only background in view left out.
+struct PreparedScans {
+  std::vector<Scan> scans;    // working samples
+  std::vector<FullScan> full;  // as read, per scan
+  int reference = 0;
+  double spacing = 0, noise = 0;  // medians over the scans
+};
+PreparedScans read_and_prepare(const ProcessOptions& opt, int threads, const Progress& progress,
+                               StageSeconds* seconds, Report* report) {
   // 1. read
   ScanFolder folder =
-      timed(&seconds.read, [&] { return read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress); });
-  Report report;
-  report.version = opt.version;
-  report.folder = opt.scan_dir;
-  report.units = opt.units;
-  report.warnings = folder.warnings;
-  std::vector<Scan> all_scans(folder.files.size());
-  std::vector<FullScan> full(folder.files.size());
-  for (std::size_t i = 0; i < all_scans.size(); ++i) {
-    all_scans[i].file = folder.files[i];
-    full[i].cloud = std::move(folder.clouds[i]);
+      timed(&seconds->read, [&] { return read_scan_folder(opt.scan_dir, opt.reference, kMinScanPoints, progress); });
+  report->warnings = folder.warnings;
+  PreparedScans p;
+  p.scans.resize(folder.files.size());
+  p.full.resize(folder.files.size());
+  for (std::size_t i = 0; i < p.scans.size(); ++i) {
+    p.scans[i].file = folder.files[i];
+    p.full[i].cloud = std::move(folder.clouds[i]);
   }
-  int reference = folder.reference;
-  const int n_read = static_cast<int>(all_scans.size());
+  p.reference = folder.reference;
+  const int n_read = static_cast<int>(p.scans.size());
 
   // 2. geometry of each whole scan: spacing and noise.
   progress.report("geometry", "point spacing and noise of " + std::to_string(n_read) + " scans");
-  timed(&seconds.geometry, [&] {
+  timed(&seconds->geometry, [&] {
     parallel_for(n_read, threads, [&](int i) {
-      full[i].spacing = registration::estimate_point_spacing(full[i].cloud.points);
-      all_scans[i].noise = registration::estimate_noise_sigma(full[i].cloud.points, 12, 4000, 1);
+      p.full[i].spacing = registration::estimate_point_spacing(p.full[i].cloud.points);
+      p.scans[i].noise = registration::estimate_noise_sigma(p.full[i].cloud.points, 12, 4000, 1);
     });
   });
 
   // 2b. background planes (background.hpp) of each whole scan: left out of every stage,
   // labelled at the end.
   progress.report("background", "floor, table and wall planes of " + std::to_string(n_read) + " scans");
-  timed(&seconds.background, [&] {
-    parallel_for(n_read, threads, [&](int i) { find_background(all_scans[i].noise, &full[i]); });
+  timed(&seconds->background, [&] {
+    parallel_for(n_read, threads, [&](int i) { find_background(p.scans[i].noise, &p.full[i]); });
   });
 
   // 2c. the object's working sample (working_sample.hpp), with the normals of the whole scan
   // (facing the sensor at the scan's origin).
   progress.report("geometry", "working sample and normals of " + std::to_string(n_read) + " scans");
-  timed(&seconds.geometry, [&] {
-    parallel_for(n_read, threads, [&](int i) { all_scans[i] = working_scan(all_scans[i], &full[i], opt.working_points); });
+  timed(&seconds->geometry, [&] {
+    parallel_for(n_read, threads, [&](int i) { p.scans[i] = working_scan(p.scans[i], &p.full[i], opt.working_points); });
   });
   std::vector<double> spacings, noises;
-  for (const auto& s : all_scans) {
+  for (const auto& s : p.scans) {
     spacings.push_back(s.spacing);
     noises.push_back(s.noise);
   }
   std::nth_element(spacings.begin(), spacings.begin() + spacings.size() / 2, spacings.end());
   std::nth_element(noises.begin(), noises.begin() + noises.size() / 2, noises.end());
-  const double spacing = spacings[spacings.size() / 2];
-  const double noise = noises[noises.size() / 2];
-  drop_background_only_scans(&all_scans, &full, &reference, &report, progress);
+  p.spacing = spacings[spacings.size() / 2];
+  p.noise = noises[noises.size() / 2];
+  drop_background_only_scans(&p.scans, &p.full, &p.reference, report, progress);
+  return p;
+}
 
-  // 3.-6. from the chain rooted at the reference; where the part tracking fails, from other
-  // roots (other_chain_roots) until one does not.
-  const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
-  Analysis chosen =
-      analyse_from_root(all_scans, reference, reference, spacing, noise, match_distance, threads, progress, &seconds);
+// Stages 3 to 6 from the chain rooted at the reference; where the part tracking fails, from
+// other roots (other_chain_roots) until one does not. The chosen chain's warnings go to stderr
+// and the report (a dropped chain's are moot).
+Analysis analyse_with_other_roots(const PreparedScans& p, double match_distance, int threads,
+                                  const Progress& progress, StageSeconds* seconds, Report* report) {
+  const std::vector<Scan>& all_scans = p.scans;
+  const int reference = p.reference;
+  Analysis chosen = analyse_from_root(all_scans, reference, reference, p.spacing, p.noise, match_distance, threads,
+                                      progress, seconds);
   if (chosen.chain_failed) {
     const std::string from_reference = chosen.no_joint;
     std::string last_root = all_scans[reference].file, last_reason = from_reference, also_failed;
@@ -761,8 +764,8 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
                     all_scans[root].file);
       Analysis retry;
       try {
-        retry = analyse_from_root(all_scans, reference, root, spacing, noise, match_distance, threads, progress,
-                                  &seconds);
+        retry = analyse_from_root(all_scans, reference, root, p.spacing, p.noise, match_distance, threads, progress,
+                                  seconds);
       } catch (const NoResultError& e) {  // its chain places too few scans: as failed as any
         retry.no_joint = e.what();
         retry.chain_failed = true;
@@ -780,95 +783,80 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     }
     if (!also_failed.empty()) chosen.no_joint += " (chains rooted at " + also_failed + " failed too)";
   }
-  for (const auto& w : chosen.warnings) {  // the chosen chain's only: a dropped chain's are moot
+  for (const auto& w : chosen.warnings) {
     progress.warn(w);
-    report.warnings.push_back(w);
+    report->warnings.push_back(w);
   }
-  std::vector<Scan>& scans = chosen.scans;
-  const int r = chosen.r;
-  ScanLabels& labels = chosen.labels;
-  std::vector<Eigen::Isometry3d>& T_ref_from_base = chosen.T_ref_from_base;
-  std::vector<Eigen::Isometry3d>& T_ref_from_moving = chosen.T_ref_from_moving;
-  const std::vector<int>& order = chosen.order;
-  const JointEstimate& joint = chosen.joint;
-  const std::vector<double>& angle_deg = chosen.angle_deg;
-  const std::string& no_joint = chosen.no_joint;
-  report.reference = scans[r].file;
-  for (int i : order) report.scans.push_back(scans[i].file);
-  JointReport& jr = report.joint;
-  if (no_joint.empty()) {
-    jr.type = joint.type;
-    jr.has_axis = joint.has_axis;
-    jr.axis_base = jr.axis = joint.axis_base;
-    jr.center_base = jr.point = joint.center_base;
-    jr.axis_moving = joint.axis_moving;
-    jr.center_moving = joint.center_moving;
-    jr.angle_range_deg = joint.angle_range_deg;
-    jr.uncertainty_axis_deg = joint.uncertainty_axis_deg;
-    jr.uncertainty_point = joint.uncertainty_center;
-    for (const auto& w : joint.warnings) report.warnings.push_back("estimate: " + w);
-    if (joint.type != "prismatic" && joint.angle_range_deg < kSmallJointRangeDeg) {
-      const std::string w = "joint range only " + fmt(joint.angle_range_deg, 1) +
-                            " deg: the axis is uncertain by " + fmt(joint.uncertainty_axis_deg) +
-                            " deg (1 sigma), its point by " + fmt(joint.uncertainty_center, 6);
-      progress.warn(w);
-      report.warnings.push_back(w);
-    }
-  } else {
-    progress.warn(no_joint);
-    report.warnings.push_back(no_joint);
-    for (auto& l : labels)
+  return chosen;
+}
+
+// The joint of report.json from the chosen chain's; without one, every point the base's (the
+// moving part's poses the base's), and why in the warnings.
+void report_joint(const Progress& progress, Analysis* chosen, Report* report) {
+  const JointEstimate& joint = chosen->joint;
+  report->reference = chosen->scans[chosen->r].file;
+  for (int i : chosen->order) report->scans.push_back(chosen->scans[i].file);
+  JointReport& jr = report->joint;
+  if (!chosen->no_joint.empty()) {
+    progress.warn(chosen->no_joint);
+    report->warnings.push_back(chosen->no_joint);
+    for (auto& l : chosen->labels)
       for (auto& v : l)
         if (v == kMoving) v = kBase;
-    T_ref_from_moving = T_ref_from_base;
+    chosen->T_ref_from_moving = chosen->T_ref_from_base;
+    return;
   }
-  // Without a joint every point is the base's, and the moving part's fit 0.
-  const PartFit fit_base = no_joint.empty() ? chosen.fit_base : timed(&seconds.estimate, [&] {
-    return part_fit(scans, labels, kBase, T_ref_from_base, match_distance, threads);
-  });
-  const PartFit fit_moving = no_joint.empty() ? chosen.fit_moving
-                                              : PartFit{std::vector<double>(scans.size(), 0.0),
-                                                        std::vector<double>(scans.size(), 0.0)};
-  report.quality.noise_sigma = noise;
-  report.quality.chain_agreement = chosen.chain_agreement;
-  report.quality.max_fit_rms = max_fit_rms(chosen.chain_agreement, noise);
+  jr.type = joint.type;
+  jr.has_axis = joint.has_axis;
+  jr.axis_base = jr.axis = joint.axis_base;
+  jr.center_base = jr.point = joint.center_base;
+  jr.axis_moving = joint.axis_moving;
+  jr.center_moving = joint.center_moving;
+  jr.angle_range_deg = joint.angle_range_deg;
+  jr.uncertainty_axis_deg = joint.uncertainty_axis_deg;
+  jr.uncertainty_point = joint.uncertainty_center;
+  for (const auto& w : joint.warnings) report->warnings.push_back("estimate: " + w);
+  if (joint.type != "prismatic" && joint.angle_range_deg < kSmallJointRangeDeg) {
+    const std::string w = "joint range only " + fmt(joint.angle_range_deg, 1) + " deg: the axis is uncertain by " +
+                          fmt(joint.uncertainty_axis_deg) + " deg (1 sigma), its point by " +
+                          fmt(joint.uncertainty_center, 6);
+    progress.warn(w);
+    report->warnings.push_back(w);
+  }
+}
 
-  // 7. the labels of every input point (working_sample.hpp): each point's nearest working
-  // point's, the background's from background_labels.
-  progress.report("mesh", "labels of every point, part meshes and axis overlay");
-  const int n = static_cast<int>(scans.size());
-  std::vector<const FullScan*> full_of(n);  // each placed scan as read
-  std::vector<double> full_spacings;
-  for (int i = 0; i < n; ++i) {
-    const auto k = std::find_if(all_scans.begin(), all_scans.end(), [&](const Scan& s) { return s.file == scans[i].file; });
-    full_of[i] = &full[k - all_scans.begin()];
-    full_spacings.push_back(full_of[i]->spacing);
-  }
-  std::nth_element(full_spacings.begin(), full_spacings.begin() + n / 2, full_spacings.end());
+// Stage 7's labels of every input point of each placed scan (working_sample.hpp): each point's
+// nearest working point's, the background's from background_labels.
+ScanLabels label_every_point(const Analysis& chosen, const std::vector<const FullScan*>& full_of,
+                             double match_distance, int threads, Report* report) {
+  const int n = static_cast<int>(chosen.scans.size());
+  const std::vector<std::int32_t> background_label =
+      background_labels(chosen.scans, full_of, chosen.T_ref_from_base, match_distance, report);
   ScanLabels labels_full(n);
-  timed(&seconds.mesh, [&] {
-    const std::vector<std::int32_t> background_label =
-        background_labels(scans, full_of, T_ref_from_base, match_distance, &report);
-    for (int i = 0; i < n; ++i) labels_full[i] = full_labels(*full_of[i], scans[i], labels[i], background_label[i], threads);
-  });
-  // A scan's points of a part: those of the object (off the background) with its label.
+  for (int i = 0; i < n; ++i)
+    labels_full[i] = full_labels(*full_of[i], chosen.scans[i], chosen.labels[i], background_label[i], threads);
+  return labels_full;
+}
+
+// report.json's per-scan records, in report order: the poses, joint values, point counts of the
+// object's points (off the background) and the part fits.
+void report_scans(const Analysis& chosen, const std::vector<const FullScan*>& full_of, const ScanLabels& labels_full,
+                  const PartFit& fit_base, const PartFit& fit_moving, Report* report) {
   auto object_points = [&](int i, std::int32_t part) {
     std::size_t count = 0;
     for (std::size_t k = 0; k < labels_full[i].size(); ++k)
       count += !full_of[i]->background[k] && (part < 0 || labels_full[i][k] == part);
     return count;
   };
-
-  // Per-scan records, in report order.
   std::size_t base_model = 0, moving_model = 0;
-  for (int i : order) {
+  for (int i : chosen.order) {
     ScanReport s;
-    s.file = scans[i].file;
-    s.joint_angle_deg = angle_deg[i];
+    s.file = chosen.scans[i].file;
+    s.joint_angle_deg = chosen.angle_deg[i];
     s.joint_displacement = chosen.displacement[i];
-    s.noise_sigma = scans[i].noise;
-    s.pose_base = T_ref_from_base[i].inverse();
-    s.pose_moving = T_ref_from_moving[i].inverse();
+    s.noise_sigma = chosen.scans[i].noise;
+    s.pose_base = chosen.T_ref_from_base[i].inverse();
+    s.pose_moving = chosen.T_ref_from_moving[i].inverse();
     s.points = object_points(i, -1);
     s.points_base = object_points(i, kBase);
     s.points_moving = object_points(i, kMoving);
@@ -878,15 +866,63 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     s.overlap_moving = fit_moving.overlap[i];
     base_model += s.points_base;
     moving_model += s.points_moving;
-    report.scan_reports.push_back(s);
+    report->scan_reports.push_back(s);
   }
-  report.base_model_points = base_model;
-  report.moving_model_points = moving_model;
+  report->base_model_points = base_model;
+  report->moving_model_points = moving_model;
+}
 
-  // Meshes and files.
+}  // namespace
+
+ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
+  const Progress progress(opt.quiet);
+  const int threads = std::max(1, opt.threads);
+  StageSeconds own_seconds;
+  StageSeconds& seconds = opt.running_seconds ? *opt.running_seconds : own_seconds;
+  seconds = StageSeconds();
+  StagedFolder staged(opt.out_dir, opt.scan_dir);  // fails early for an output folder that may not or cannot be written
+
+  Report report;
+  report.version = opt.version;
+  report.folder = opt.scan_dir;
+  report.units = opt.units;
+  const PreparedScans prepared = read_and_prepare(opt, threads, progress, &seconds, &report);
+  const double spacing = prepared.spacing, noise = prepared.noise;
+  const double match_distance = 2.0 * spacing + 4.0 * noise;  // same surface, point to point
+  Analysis chosen = analyse_with_other_roots(prepared, match_distance, threads, progress, &seconds, &report);
+  report_joint(progress, &chosen, &report);
+  const std::string& no_joint = chosen.no_joint;
+  const std::vector<Scan>& scans = chosen.scans;
+  // Without a joint every point is the base's, and the moving part's fit 0.
+  const PartFit fit_base = no_joint.empty() ? chosen.fit_base : timed(&seconds.estimate, [&] {
+    return part_fit(scans, chosen.labels, kBase, chosen.T_ref_from_base, match_distance, threads);
+  });
+  const PartFit fit_moving = no_joint.empty() ? chosen.fit_moving
+                                              : PartFit{std::vector<double>(scans.size(), 0.0),
+                                                        std::vector<double>(scans.size(), 0.0)};
+  report.quality.noise_sigma = noise;
+  report.quality.chain_agreement = chosen.chain_agreement;
+  report.quality.max_fit_rms = max_fit_rms(chosen.chain_agreement, noise);
+
+  // 7. the labels of every input point, part meshes and files.
+  progress.report("mesh", "labels of every point, part meshes and axis overlay");
+  const int n = static_cast<int>(scans.size());
+  std::vector<const FullScan*> full_of(n);  // each placed scan as read
+  std::vector<double> full_spacings;
+  for (int i = 0; i < n; ++i) {
+    const auto k = std::find_if(prepared.scans.begin(), prepared.scans.end(),
+                                [&](const Scan& s) { return s.file == scans[i].file; });
+    full_of[i] = &prepared.full[k - prepared.scans.begin()];
+    full_spacings.push_back(full_of[i]->spacing);
+  }
+  std::nth_element(full_spacings.begin(), full_spacings.begin() + n / 2, full_spacings.end());
+  const ScanLabels labels_full = timed(&seconds.mesh, [&] {
+    return label_every_point(chosen, full_of, match_distance, threads, &report);
+  });
+  report_scans(chosen, full_of, labels_full, fit_base, fit_moving, &report);
   ProcessOutputs out = timed(&seconds.mesh, [&] {
-    return part_outputs(scans, full_of, labels_full, labels, order, T_ref_from_base, T_ref_from_moving, jr, spacing,
-                        full_spacings[n / 2]);
+    return part_outputs(scans, full_of, labels_full, chosen.labels, chosen.order, chosen.T_ref_from_base,
+                        chosen.T_ref_from_moving, report.joint, spacing, full_spacings[n / 2]);
   });
   out.report = report;
   progress.report("write", opt.out_dir);
@@ -894,8 +930,9 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
     write_process_outputs(staged, out);
     staged.commit();
   });
-  progress.report("done", jr.has_axis ? jr.type + " joint, range " + fmt(jr.angle_range_deg, 1) + " deg"
-                                       : "no joint");
+  progress.report("done", report.joint.has_axis ? report.joint.type + " joint, range " +
+                                                      fmt(report.joint.angle_range_deg, 1) + " deg"
+                                                : "no joint");
   return {report, no_joint, seconds};
 }
 
