@@ -224,8 +224,8 @@ TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
 // keyboard and lid are flat, and each slides along its plane as it is registered, so that the
 // joint from the part poses fixes the axis's position to 2.9% of the object's size (1 sigma) and
 // puts the axis 9.2 deg and 5.3% of the diagonal off the truth. An axis the poses fix no better
-// than kMaxAxisPointSigmaFraction (docs/pipeline.md#joint-decisions) is no result, from every
-// chain root, rather than a wrong answer.
+// than kMaxAxisPointSigmaFraction (docs/pipeline.md#joint-decisions) is no result rather than a
+// wrong answer.
 TEST(ProcessDepthCamera, AnAxisThePosesDoNotFixIsNoResult) {
   TempDir dir("process_flat_parts");
   const auto result = simulate_and_process(

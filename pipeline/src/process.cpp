@@ -211,7 +211,9 @@ void prefer_constrained_joint(const JointRefinement& constrained, const std::vec
 // Why the estimated joint is no result: no joint motion (a rigid motion explains the part poses
 // as well as any joint, or the range is within the pose noise); the part lost in too many scans
 // or moved off its tracked poses by the joint (the tracking failed); an axis whose point the
-// poses do not fix. The outliers of a joint it keeps are named in a warning. The estimate's
+// poses do not fix (not a failed tracking that another chain root may avoid: in 20 sets of
+// docs/testing.md#evaluation-matrix where it fired, the other roots gave no result but one wrong
+// answer). The outliers of a joint it keeps are named in a warning. The estimate's
 // poses are those of scans `order`; `moving_part` is the spread of the reference's moving points.
 struct Rejection {
   std::string reason;            // "" when the joint stands
@@ -281,7 +283,7 @@ Rejection joint_rejection(const JointEstimate& joint, const Spread& moving_part,
       return {"the part poses do not determine the joint: the " + joint.type +
               " axis's position is uncertain by " + fmt(joint.uncertainty_center, 6) + " (1 sigma, " +
               fmt(100 * joint.uncertainty_center / size, 1) + "% of the object's size " +
-              fmt(size, 6) + "), the part tracking failed", true};
+              fmt(size, 6) + ")"};
   }
   return {};
 }
