@@ -168,27 +168,27 @@ void transform(const std::vector<Eigen::Vector3d>& points, const std::vector<int
   });
 }
 
-}  // namespace
+// Length scales of a registration, all from the data.
+struct LengthScales {
+  double rho = 0;                    // disc radius (header)
+  double sigma_floor = 0;            // the sensor noise: the robust scale never goes below it
+  double translation_tolerance = 0;  // a step below both tolerances ends a stage
+  double rotation_tolerance = 0;
+};
 
-RegistrationResult register_robust(const PointCloud& source, const PreparedTarget& target,
-                                   const Eigen::Isometry3d& T_target_from_source_init,
-                                   const RegistrationOptions& options) {
-  if (source.size() < 10)
-    throw InputError("the source has " + std::to_string(source.size()) +
-                     " points; registration needs at least 10");
-  const int threads = std::max(1, options.threads);
-  const std::vector<int> subset = iteration_subset(source.size(), options.max_iteration_points);
-
-  // Length scales, all from the data.
+LengthScales length_scales(const PointCloud& source, const std::vector<int>& subset,
+                           const PreparedTarget& target, const RegistrationOptions& options,
+                           int threads) {
+  LengthScales s;
   // Disc radius: two spacings, so that sampling gaps (beyond the median neighbour distance,
   // e.g. 1 in 16 points of a random sampling) are not mistaken for distance to the surface.
-  const double rho = 2.0 * target.point_spacing();
-  double sigma_floor = options.noise_sigma;
-  if (sigma_floor <= 0) {
+  s.rho = 2.0 * target.point_spacing();
+  s.sigma_floor = options.noise_sigma;
+  if (s.sigma_floor <= 0) {
     const double noise_source = options.source_noise_sigma > 0
                                     ? options.source_noise_sigma
                                     : estimate_noise_sigma(source.points, 12, 2000, threads);
-    sigma_floor = std::max(std::hypot(noise_source, target.noise_sigma()), 1e-6 * rho);
+    s.sigma_floor = std::max(std::hypot(noise_source, target.noise_sigma()), 1e-6 * s.rho);
   }
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const int i : subset) centroid += source.points[i];
@@ -199,17 +199,26 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
   // Point-to-plane steps shrink fast near the optimum, point-to-point ones slowly (linear
   // convergence along the surface): the same pose accuracy needs a smaller step there.
   const double tolerance_spacings = options.metric == ResidualMetric::point_to_plane ? 0.02 : 0.01;
-  const double translation_tolerance = tolerance_spacings * target.point_spacing();
-  const double rotation_tolerance = translation_tolerance / std::max(radius, rho);
+  s.translation_tolerance = tolerance_spacings * target.point_spacing();
+  s.rotation_tolerance = s.translation_tolerance / std::max(radius, s.rho);
+  return s;
+}
 
-  RegistrationResult result;
-  Eigen::Isometry3d T = T_target_from_source_init;
+// The annealed robust ICP iterations on the subset of source points, from *T (moved to the
+// end pose, its rotation re-orthonormalised). Sets result->iterations and result->converged;
+// returns the end scale sigma.
+double iterate(const PointCloud& source, const std::vector<int>& subset,
+               const PreparedTarget& target, const LengthScales& scales,
+               const RegistrationOptions& options, int threads, Eigen::Isometry3d* T,
+               RegistrationResult* result) {
+  const double rho = scales.rho;
+  const double sigma_floor = scales.sigma_floor;
   std::vector<Eigen::Vector3d> moved;
   Matches m;
   std::vector<double> w(subset.size());
   double sigma = 0;
   for (int it = 0; it < options.max_iterations; ++it) {
-    transform(source.points, subset, T, threads, &moved);
+    transform(source.points, subset, *T, threads, &moved);
     // Searches reach rho beyond the current cutoff: a point with |d| <= cutoff has its
     // nearest target point within it, so every weighted pair is found; the others only
     // enter the scale s(d), which cannot come out below sigma from them (their |d| exceeds
@@ -233,51 +242,77 @@ RegistrationResult register_robust(const PointCloud& source, const PreparedTarge
                  : 0.0;
     Vector6d twist;
     if (!solve_step(moved, target, m, w, options.metric, threads, &twist)) break;
-    T = twist_to_pose(twist) * T;
-    result.iterations = it + 1;
+    *T = twist_to_pose(twist) * *T;
+    result->iterations = it + 1;
     // A coarse stage (sigma above the floor) ends at a kCoarseStageTolerance times larger
     // step: its pose need not be exact, the finer stages move it anyway.
     const double stage = sigma > sigma_floor ? kCoarseStageTolerance : 1.0;
-    const bool small_step = twist.head<3>().norm() < stage * rotation_tolerance &&
-                            twist.tail<3>().norm() < stage * translation_tolerance;
+    const bool small_step = twist.head<3>().norm() < stage * scales.rotation_tolerance &&
+                            twist.tail<3>().norm() < stage * scales.translation_tolerance;
     if (small_step) {
       if (sigma <= sigma_floor) {
-        result.converged = true;
+        result->converged = true;
         break;
       }
       sigma = std::max(sigma_floor, sigma * options.anneal_factor);
     }
   }
-  T.linear() = Eigen::Quaterniond(T.rotation()).normalized().toRotationMatrix();
-  if (result.iterations == 0) sigma = std::max(sigma, sigma_floor);
+  T->linear() = Eigen::Quaterniond(T->rotation()).normalized().toRotationMatrix();
+  if (result->iterations == 0) sigma = std::max(sigma, sigma_floor);
+  return sigma;
+}
 
-  // Residuals and weights of every source point (or of the iteration subset) at the final
-  // pose and scale, out to kFinalReach inlier thresholds.
+// Residuals and weights of every source point (or of the iteration subset) at the final
+// pose T and scale sigma, out to kFinalReach inlier thresholds, and the inlier figures.
+void evaluate_final_pose(const PointCloud& source, const std::vector<int>& subset,
+                         const PreparedTarget& target, double rho,
+                         const RegistrationOptions& options, int threads,
+                         const Eigen::Isometry3d& T, double sigma, RegistrationResult* result) {
   std::vector<int> evaluated(source.size());
   std::iota(evaluated.begin(), evaluated.end(), 0);
   if (!options.residuals_of_all_points) evaluated = subset;
+  std::vector<Eigen::Vector3d> moved;
   transform(source.points, evaluated, T, threads, &moved);
-  result.T_target_from_source = T;
-  result.sigma = sigma;
-  result.inlier_threshold = 3.0 * sigma;
-  match(moved, target, rho, kFinalReach * result.inlier_threshold + rho, threads, &m);
-  result.residuals.assign(source.size(), std::numeric_limits<double>::infinity());
-  result.target_index.assign(source.size(), -1);
-  result.weights.assign(source.size(), 0.0);
+  result->T_target_from_source = T;
+  result->sigma = sigma;
+  result->inlier_threshold = 3.0 * sigma;
+  Matches m;
+  match(moved, target, rho, kFinalReach * result->inlier_threshold + rho, threads, &m);
+  result->residuals.assign(source.size(), std::numeric_limits<double>::infinity());
+  result->target_index.assign(source.size(), -1);
+  result->weights.assign(source.size(), 0.0);
   double sum2 = 0;
   std::size_t inliers = 0;
   for (std::size_t k = 0; k < evaluated.size(); ++k) {
     const int i = evaluated[k];
-    result.residuals[i] = m.disc[k];
-    result.target_index[i] = m.target_index[k];
-    if (m.target_index[k] >= 0) result.weights[i] = robust_weight(options.kernel, m.disc[k], sigma);
-    if (std::abs(m.disc[k]) < result.inlier_threshold) {
+    result->residuals[i] = m.disc[k];
+    result->target_index[i] = m.target_index[k];
+    if (m.target_index[k] >= 0)
+      result->weights[i] = robust_weight(options.kernel, m.disc[k], sigma);
+    if (std::abs(m.disc[k]) < result->inlier_threshold) {
       sum2 += m.disc[k] * m.disc[k];
       ++inliers;
     }
   }
-  result.inlier_fraction = static_cast<double>(inliers) / evaluated.size();
-  result.inlier_rmse = inliers > 0 ? std::sqrt(sum2 / inliers) : 0.0;
+  result->inlier_fraction = static_cast<double>(inliers) / evaluated.size();
+  result->inlier_rmse = inliers > 0 ? std::sqrt(sum2 / inliers) : 0.0;
+}
+
+}  // namespace
+
+RegistrationResult register_robust(const PointCloud& source, const PreparedTarget& target,
+                                   const Eigen::Isometry3d& T_target_from_source_init,
+                                   const RegistrationOptions& options) {
+  if (source.size() < 10)
+    throw InputError("the source has " + std::to_string(source.size()) +
+                     " points; registration needs at least 10");
+  const int threads = std::max(1, options.threads);
+  const std::vector<int> subset = iteration_subset(source.size(), options.max_iteration_points);
+  const LengthScales scales = length_scales(source, subset, target, options, threads);
+  RegistrationResult result;
+  Eigen::Isometry3d T = T_target_from_source_init;
+  const double sigma = iterate(source, subset, target, scales, options, threads, &T, &result);
+  evaluate_final_pose(source, subset, target, scales.rho, options, threads, T, sigma, &result);
   return result;
 }
 
