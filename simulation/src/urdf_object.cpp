@@ -256,102 +256,132 @@ RigidPose joint_motion(const urdf::Joint& j, double q) {
   return m;
 }
 
+// The URDF's model, its nesting, joint tree and joint numbers checked.
+urdf::ModelInterfaceSharedPtr parse_checked(const std::string& text) {
+  if (xml_nesting(text) > kMaxXmlNesting)
+    throw UrdfError("elements nested deeper than " + std::to_string(kMaxXmlNesting) + " levels");
+  check_joint_tree(text);
+  const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
+  if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
+  for (const auto& [name, j] : model->joints_) check_joint_numbers(*j);
+  return model;
+}
+
+// The name of the moving joint: the selected one, or the model's only movable joint that is no
+// mimic.
+std::string moving_joint_name(const urdf::ModelInterface& model, const UrdfSelection& selection) {
+  std::vector<std::string> candidates;
+  for (const auto& [name, j] : model.joints_)
+    if (movable(*j) && !j->mimic) candidates.push_back(name);
+  std::string moving_name = selection.moving_joint;
+  if (moving_name.empty()) {
+    if (candidates.size() != 1) {
+      std::string list;
+      for (const auto& c : candidates) list += (list.empty() ? "" : ", ") + c;
+      throw UrdfError("choose the moving joint with --joint (movable joints: " + list + ")");
+    }
+    moving_name = candidates.front();
+  }
+  const auto found = model.joints_.find(moving_name);
+  if (found == model.joints_.end()) throw UrdfError("no joint named '" + moving_name + "'");
+  if (!movable(*found->second))
+    throw UrdfError("joint '" + moving_name + "' is not revolute, continuous or prismatic");
+  return moving_name;
+}
+
+// Joint values (native units): the chosen one at 0, the given ones, mimics following.
+std::map<std::string, double> joint_values(const urdf::ModelInterface& model, const UrdfSelection& selection,
+                                           const std::string& moving_name) {
+  std::map<std::string, double> q;
+  for (const auto& [name, value] : selection.joint_values) {
+    const auto it = model.joints_.find(name);
+    if (it == model.joints_.end()) throw UrdfError("--joint-values names no joint '" + name + "'");
+    if (name == moving_name) throw UrdfError("--joint-values sets the moving joint '" + name + "' (use --angles)");
+    const urdf::Joint& j = *it->second;
+    q[name] = angular(j) ? value * M_PI / 180.0 : value;
+    if (j.type != urdf::Joint::CONTINUOUS && j.limits &&
+        (q[name] < j.limits->lower - 1e-9 || q[name] > j.limits->upper + 1e-9))
+      throw UrdfError("--joint-values: " + name + " is outside its limits");
+  }
+  for (const auto& [name, j] : model.joints_)
+    if (j->mimic)
+      q[name] = j->mimic->offset +
+                (j->mimic->joint_name == moving_name ? 0.0 : j->mimic->multiplier * q[j->mimic->joint_name]);
+  return q;
+}
+
+// Link poses in the root frame, walking down from the root; the moving subtree apart: each
+// link's mesh goes to the object's base or moving part, and the moving joint's axis and point
+// (root frame) to its joint.
+void add_links(const urdf::ModelInterface& model, const std::string& moving_name,
+               const std::map<std::string, double>& q, const std::string& urdf_dir, ArticulatedObject* object) {
+  GeometryReader reader{fs::path(urdf_dir), {}, {}};
+  std::vector<std::pair<urdf::LinkConstSharedPtr, std::pair<RigidPose, bool>>> stack = {
+      {model.getRoot(), {RigidPose(), false}}};
+  while (!stack.empty()) {
+    const auto [link, state] = stack.back();
+    stack.pop_back();
+    const auto& [T_root_link, in_moving] = state;
+    append(in_moving ? object->moving : object->base, transformed(reader.link_mesh(*link), T_root_link));
+    for (const auto& j : link->child_joints) {
+      const RigidPose T_root_joint = compose(T_root_link, pose_of(j->parent_to_joint_origin_transform));
+      const bool is_moving = j->name == moving_name;
+      if (is_moving) {
+        object->joint.axis = T_root_joint.R * Eigen::Vector3d(j->axis.x, j->axis.y, j->axis.z);
+        object->joint.point = T_root_joint.t;
+      }
+      const double value = is_moving ? 0.0 : (q.count(j->name) ? q.at(j->name) : 0.0);
+      const urdf::LinkConstSharedPtr child = model.getLink(j->child_link_name);
+      if (child) stack.push_back({child, {compose(T_root_joint, joint_motion(*j, value)), in_moving || is_moving}});
+    }
+  }
+}
+
+// The joint's type and range, and the range scans are planned over (a quarter turn of a
+// continuous joint).
+void set_joint_range(const urdf::Joint& moving, ArticulatedObject* object) {
+  object->joint.type = angular(moving) ? JointType::revolute : JointType::prismatic;
+  if (moving.type == urdf::Joint::CONTINUOUS || !moving.limits) {
+    object->joint.min_value = angular(moving) ? -M_PI : -1.0;
+    object->joint.max_value = -object->joint.min_value;
+  } else {
+    object->joint.min_value = moving.limits->lower;
+    object->joint.max_value = moving.limits->upper;
+  }
+  object->scan_min = std::max(object->joint.min_value, moving.type == urdf::Joint::CONTINUOUS ? 0.0 : -1e300);
+  object->scan_max = std::min(object->joint.max_value, moving.type == urdf::Joint::CONTINUOUS ? M_PI / 2 : 1e300);
+}
+
+// Default view: from the side the moving part is on (seen from the base's centre), turned
+// a little sideways and looking down, so that the moving part faces the sensor.
+void set_default_view(ArticulatedObject* object) {
+  if (object->moving.empty() || object->base.empty()) return;
+  const auto [lo, hi] = bounding_box(object->base);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& v : object->moving.vertices) centroid += v;
+  centroid /= static_cast<double>(object->moving.vertices.size());
+  Eigen::Vector3d out = centroid - 0.5 * (lo + hi);
+  out.z() = 0.0;
+  if (out.norm() > 1e-9) {
+    out.normalize();
+    const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+    object->view_direction = (out + 0.5 * up.cross(out) + 0.7 * up).normalized();
+  }
+}
+
 ArticulatedObject parse_model(const std::string& text, const std::string& path, const std::string& urdf_dir,
                               const UrdfSelection& selection) {
   ArticulatedObject object;
   try {
-    if (xml_nesting(text) > kMaxXmlNesting)
-      throw UrdfError("elements nested deeper than " + std::to_string(kMaxXmlNesting) + " levels");
-    check_joint_tree(text);
-    const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(text);
-    if (!model || !model->getRoot()) throw UrdfError("not a valid URDF robot description (urdfdom could not parse it)");
-
-    for (const auto& [name, j] : model->joints_) check_joint_numbers(*j);
-
-    // The moving joint.
-    std::vector<std::string> candidates;
-    for (const auto& [name, j] : model->joints_)
-      if (movable(*j) && !j->mimic) candidates.push_back(name);
-    std::string moving_name = selection.moving_joint;
-    if (moving_name.empty()) {
-      if (candidates.size() != 1) {
-        std::string list;
-        for (const auto& c : candidates) list += (list.empty() ? "" : ", ") + c;
-        throw UrdfError("choose the moving joint with --joint (movable joints: " + list + ")");
-      }
-      moving_name = candidates.front();
-    }
-    const auto found = model->joints_.find(moving_name);
-    if (found == model->joints_.end()) throw UrdfError("no joint named '" + moving_name + "'");
-    const urdf::Joint& moving = *found->second;
-    if (!movable(moving)) throw UrdfError("joint '" + moving_name + "' is not revolute, continuous or prismatic");
-
-    // Joint values (native units): the chosen one at 0, the given ones, mimics following.
-    std::map<std::string, double> q;
-    for (const auto& [name, value] : selection.joint_values) {
-      const auto it = model->joints_.find(name);
-      if (it == model->joints_.end()) throw UrdfError("--joint-values names no joint '" + name + "'");
-      if (name == moving_name) throw UrdfError("--joint-values sets the moving joint '" + name + "' (use --angles)");
-      const urdf::Joint& j = *it->second;
-      q[name] = angular(j) ? value * M_PI / 180.0 : value;
-      if (j.type != urdf::Joint::CONTINUOUS && j.limits &&
-          (q[name] < j.limits->lower - 1e-9 || q[name] > j.limits->upper + 1e-9))
-        throw UrdfError("--joint-values: " + name + " is outside its limits");
-    }
-    for (const auto& [name, j] : model->joints_)
-      if (j->mimic)
-        q[name] = j->mimic->offset +
-                  (j->mimic->joint_name == moving_name ? 0.0 : j->mimic->multiplier * q[j->mimic->joint_name]);
-
-    // Link poses in the root frame, walking down from the root; the moving subtree apart.
-    GeometryReader reader{fs::path(urdf_dir), {}, {}};
-    std::vector<std::pair<urdf::LinkConstSharedPtr, std::pair<RigidPose, bool>>> stack = {
-        {model->getRoot(), {RigidPose(), false}}};
-    while (!stack.empty()) {
-      const auto [link, state] = stack.back();
-      stack.pop_back();
-      const auto& [T_root_link, in_moving] = state;
-      append(in_moving ? object.moving : object.base, transformed(reader.link_mesh(*link), T_root_link));
-      for (const auto& j : link->child_joints) {
-        const RigidPose T_root_joint = compose(T_root_link, pose_of(j->parent_to_joint_origin_transform));
-        const bool is_moving = j->name == moving_name;
-        if (is_moving) {
-          object.joint.axis = T_root_joint.R * Eigen::Vector3d(j->axis.x, j->axis.y, j->axis.z);
-          object.joint.point = T_root_joint.t;
-        }
-        const double value = is_moving ? 0.0 : (q.count(j->name) ? q[j->name] : 0.0);
-        const urdf::LinkConstSharedPtr child = model->getLink(j->child_link_name);
-        if (child) stack.push_back({child, {compose(T_root_joint, joint_motion(*j, value)), in_moving || is_moving}});
-      }
-    }
-
+    const urdf::ModelInterfaceSharedPtr model = parse_checked(text);
+    const std::string moving_name = moving_joint_name(*model, selection);
+    const urdf::Joint& moving = *model->joints_.at(moving_name);
+    const std::map<std::string, double> q = joint_values(*model, selection, moving_name);
+    add_links(*model, moving_name, q, urdf_dir, &object);
     object.name = model->getName() + ":" + moving_name;
     object.units = "m";
-    object.joint.type = angular(moving) ? JointType::revolute : JointType::prismatic;
-    if (moving.type == urdf::Joint::CONTINUOUS || !moving.limits) {
-      object.joint.min_value = angular(moving) ? -M_PI : -1.0;
-      object.joint.max_value = -object.joint.min_value;
-    } else {
-      object.joint.min_value = moving.limits->lower;
-      object.joint.max_value = moving.limits->upper;
-    }
-    object.scan_min = std::max(object.joint.min_value, moving.type == urdf::Joint::CONTINUOUS ? 0.0 : -1e300);
-    object.scan_max = std::min(object.joint.max_value, moving.type == urdf::Joint::CONTINUOUS ? M_PI / 2 : 1e300);
-    // Default view: from the side the moving part is on (seen from the base's centre), turned
-    // a little sideways and looking down, so that the moving part faces the sensor.
-    if (!object.moving.empty() && !object.base.empty()) {
-      const auto [lo, hi] = bounding_box(object.base);
-      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-      for (const auto& v : object.moving.vertices) centroid += v;
-      centroid /= static_cast<double>(object.moving.vertices.size());
-      Eigen::Vector3d out = centroid - 0.5 * (lo + hi);
-      out.z() = 0.0;
-      if (out.norm() > 1e-9) {
-        out.normalize();
-        const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-        object.view_direction = (out + 0.5 * up.cross(out) + 0.7 * up).normalized();
-      }
-    }
+    set_joint_range(moving, &object);
+    set_default_view(&object);
   } catch (const UrdfError& e) {
     throw InputError(located(path, 0, e.what()));
   } catch (const InputError&) {
