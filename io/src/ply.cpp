@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string_view>
 #include <system_error>
+#include <utility>
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -93,21 +94,96 @@ struct Header {
   std::size_t data_offset = 0;
 };
 
-Header parse_header(const std::string& path, std::string_view buf) {
-  auto fail = [&](int line, const std::string& what) -> void {
-    throw InputError(located(path, line, what));
-  };
-  if (buf.empty()) fail(0, "empty file, not a PLY");
-  if (buf.compare(0, 4, "ply\n") != 0 && buf.compare(0, 5, "ply\r\n") != 0)
-    fail(0, "not a PLY file (it does not start with the line 'ply')");
+// The header read line by line: each kind of line adds to h.
+struct HeaderReader {
+  const std::string& path;
   Header h;
   std::set<std::string> property_names;  // of the current element (a set: headers may be long)
   bool have_format = false;
+
+  [[noreturn]] void fail(int line, const std::string& what) const {
+    throw InputError(located(path, line, what));
+  }
+
+  void format(std::istringstream& in, int line_no) {
+    std::string fmt, version;
+    in >> fmt >> version;
+    if (fmt == "ascii") h.format = Format::ascii;
+    else if (fmt == "binary_little_endian") h.format = Format::binary_le;
+    else if (fmt == "binary_big_endian") h.format = Format::binary_be;
+    else fail(line_no, "unsupported PLY format '" + fmt + "'");
+    have_format = true;
+  }
+
+  void obj_info(std::istringstream& in) {
+    std::string key;
+    long value = 0;
+    if (in >> key >> value) {
+      if (key == "num_rows") h.grid_rows = static_cast<int>(value);
+      if (key == "num_cols") h.grid_cols = static_cast<int>(value);
+    }
+  }
+
+  void element(std::istringstream& in, const std::string& line, int line_no) {
+    Element e;
+    long long count = -1;
+    if (!(in >> e.name >> count) || count < 0)
+      fail(line_no, "malformed element line '" + line + "'");
+    e.count = static_cast<std::size_t>(count);
+    // The elements we interpret must be unique: a second vertex element would change the
+    // vertex count after faces were checked against it.
+    const bool interpreted = e.name == "vertex" || e.name == "face" || e.name == "range_grid";
+    if (interpreted && std::any_of(h.elements.begin(), h.elements.end(),
+                                   [&](const Element& other) { return other.name == e.name; }))
+      fail(line_no, "a second '" + e.name + "' element");
+    // Vertex indices are 32-bit (faces, range grid).
+    if (e.name == "vertex" && count > std::numeric_limits<std::int32_t>::max())
+      fail(line_no, "more vertices (" + std::to_string(count) + ") than 32-bit indices can address");
+    h.elements.push_back(e);
+    property_names.clear();
+  }
+
+  void property(std::istringstream& in, int line_no) {
+    if (h.elements.empty()) fail(line_no, "property before any element");
+    Property p;
+    std::string type_name;
+    in >> type_name;
+    if (type_name == "list") {
+      std::string count_name, value_name;
+      in >> count_name >> value_name >> p.name;
+      p.is_list = true;
+      if (!parse_type(count_name, &p.count_type) || !is_integer(p.count_type))
+        fail(line_no, "unsupported list count type '" + count_name + "'");
+      if (!parse_type(value_name, &p.type))
+        fail(line_no, "unsupported property type '" + value_name + "'");
+    } else {
+      in >> p.name;
+      if (!parse_type(type_name, &p.type))
+        fail(line_no, "unsupported property type '" + type_name + "'");
+    }
+    if (p.name.empty()) fail(line_no, "property without a name");
+    Element& e = h.elements.back();
+    if (!property_names.insert(p.name).second)
+      fail(line_no, "property '" + p.name + "' appears twice in element '" + e.name + "'");
+    if (e.name == "vertex") {
+      p.slot = vertex_slot(p.name);
+      if (p.slot != Slot::skip && p.is_list)
+        fail(line_no, "vertex property '" + p.name + "' must not be a list");
+    }
+    e.props.push_back(p);
+  }
+};
+
+Header parse_header(const std::string& path, std::string_view buf) {
+  HeaderReader reader{path, {}, {}, false};
+  if (buf.empty()) reader.fail(0, "empty file, not a PLY");
+  if (buf.compare(0, 4, "ply\n") != 0 && buf.compare(0, 5, "ply\r\n") != 0)
+    reader.fail(0, "not a PLY file (it does not start with the line 'ply')");
   std::size_t pos = 0;
   int line_no = 0;
   while (true) {
     const std::size_t eol = buf.find('\n', pos);
-    if (eol == std::string::npos) fail(0, "PLY header has no 'end_header' line (truncated?)");
+    if (eol == std::string::npos) reader.fail(0, "PLY header has no 'end_header' line (truncated?)");
     std::string line(buf.substr(pos, eol - pos));
     pos = eol + 1;
     ++line_no;
@@ -117,71 +193,15 @@ Header parse_header(const std::string& path, std::string_view buf) {
     in >> word;
     if (line_no == 1 || word.empty() || word == "comment") continue;
     if (word == "end_header") break;
-    if (word == "format") {
-      std::string fmt, version;
-      in >> fmt >> version;
-      if (fmt == "ascii") h.format = Format::ascii;
-      else if (fmt == "binary_little_endian") h.format = Format::binary_le;
-      else if (fmt == "binary_big_endian") h.format = Format::binary_be;
-      else fail(line_no, "unsupported PLY format '" + fmt + "'");
-      have_format = true;
-    } else if (word == "obj_info") {
-      std::string key;
-      long value = 0;
-      if (in >> key >> value) {
-        if (key == "num_rows") h.grid_rows = static_cast<int>(value);
-        if (key == "num_cols") h.grid_cols = static_cast<int>(value);
-      }
-    } else if (word == "element") {
-      Element e;
-      long long count = -1;
-      if (!(in >> e.name >> count) || count < 0)
-        fail(line_no, "malformed element line '" + line + "'");
-      e.count = static_cast<std::size_t>(count);
-      // The elements we interpret must be unique: a second vertex element would change the
-      // vertex count after faces were checked against it.
-      const bool interpreted = e.name == "vertex" || e.name == "face" || e.name == "range_grid";
-      if (interpreted && std::any_of(h.elements.begin(), h.elements.end(),
-                                     [&](const Element& other) { return other.name == e.name; }))
-        fail(line_no, "a second '" + e.name + "' element");
-      // Vertex indices are 32-bit (faces, range grid).
-      if (e.name == "vertex" && count > std::numeric_limits<std::int32_t>::max())
-        fail(line_no, "more vertices (" + std::to_string(count) + ") than 32-bit indices can address");
-      h.elements.push_back(e);
-      property_names.clear();
-    } else if (word == "property") {
-      if (h.elements.empty()) fail(line_no, "property before any element");
-      Property p;
-      std::string type_name;
-      in >> type_name;
-      if (type_name == "list") {
-        std::string count_name, value_name;
-        in >> count_name >> value_name >> p.name;
-        p.is_list = true;
-        if (!parse_type(count_name, &p.count_type) || !is_integer(p.count_type))
-          fail(line_no, "unsupported list count type '" + count_name + "'");
-        if (!parse_type(value_name, &p.type))
-          fail(line_no, "unsupported property type '" + value_name + "'");
-      } else {
-        in >> p.name;
-        if (!parse_type(type_name, &p.type))
-          fail(line_no, "unsupported property type '" + type_name + "'");
-      }
-      if (p.name.empty()) fail(line_no, "property without a name");
-      Element& e = h.elements.back();
-      if (!property_names.insert(p.name).second)
-        fail(line_no, "property '" + p.name + "' appears twice in element '" + e.name + "'");
-      if (e.name == "vertex") {
-        p.slot = vertex_slot(p.name);
-        if (p.slot != Slot::skip && p.is_list)
-          fail(line_no, "vertex property '" + p.name + "' must not be a list");
-      }
-      e.props.push_back(p);
-    }  // other header lines (obj_info keys we do not use, vendor extensions) are skipped
+    if (word == "format") reader.format(in, line_no);
+    else if (word == "obj_info") reader.obj_info(in);
+    else if (word == "element") reader.element(in, line, line_no);
+    else if (word == "property") reader.property(in, line_no);
+    // other header lines (obj_info keys we do not use, vendor extensions) are skipped
   }
-  if (!have_format) fail(0, "PLY header has no 'format' line");
-  h.data_offset = pos;
-  return h;
+  if (!reader.have_format) reader.fail(0, "PLY header has no 'format' line");
+  reader.h.data_offset = pos;
+  return std::move(reader.h);
 }
 
 // ------------------------------------------------------------------------------ data input
