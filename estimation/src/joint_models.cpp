@@ -862,185 +862,251 @@ Eigen::Matrix3d updated_rotation_whitening(const Eigen::Matrix3d& W, const Eigen
   return W_new.allFinite() ? W_new : W;
 }
 
-JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
-                 const JointFitStart& fit_start, const JointFit* previous) {
-  const int n = static_cast<int>(poses.size());
-  std::vector<bool> active;
-  std::unique_ptr<Model> model = make_model(type, poses, fit_start, previous, &active);
-  model->chi2_tolerance = options.chi2_tolerance;
-  NoiseLevel noise = options.noise;
-  const NoiseLevel& start = fit_start.noise;
-  if (!(noise.rotation_rad > 0)) noise.rotation_rad = start.rotation_rad;
-  if (!(noise.translation > 0)) noise.translation = start.translation;
-  const double threshold = outlier_threshold(type);
+// One fit of a type: the model, the noise its residuals are whitened with, the active poses,
+// and every pose's residuals under the current model. run_fit() iterates least squares (robust
+// when a pose lies beyond the outlier threshold) and the noise estimate, then reports.
+class FitState {
+ public:
+  FitState(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
+           const JointFitStart& fit_start, const JointFit* previous)
+      : type_(type),
+        poses_(poses),
+        options_(options),
+        start_(fit_start.noise),
+        n_(static_cast<int>(poses.size())),
+        threshold_(outlier_threshold(type)) {
+    model_ = make_model(type, poses, fit_start, previous, &active_);
+    model_->chi2_tolerance = options.chi2_tolerance;
+    noise_ = options.noise;
+    if (!(noise_.rotation_rad > 0)) noise_.rotation_rad = start_.rotation_rad;
+    if (!(noise_.translation > 0)) noise_.translation = start_.translation;
+    fit_.type = type;
+    rot_a_.resize(n_);
+    rot2_.resize(n_);
+    trans2_.resize(n_);
+    s_.resize(n_);
+  }
 
-  JointFit fit;
-  fit.type = type;
+  // Rounds of fit_once() and the noise estimate until the noise has converged.
+  void fit_with_noise_rounds() {
+    const int rounds = options_.estimate_noise ? std::max(1, options_.max_noise_rounds) : 1;
+    for (int round = 0; round < rounds; ++round) {
+      fit_once();
+      if (!options_.estimate_noise) break;
+      std::vector<bool> inlier(n_);
+      for (int i = 0; i < n_; ++i) inlier[i] = !options_.robust || s_[i] <= threshold_;
+      const NoiseLevel e = estimate_noise(inlier);
+      const bool converged = std::abs(e.rotation_rad / noise_.rotation_rad - 1) < kNoiseTolerance &&
+                             std::abs(e.translation / noise_.translation - 1) < kNoiseTolerance &&
+                             (e.rotation_whitening_a - noise_.rotation_whitening_a).norm() < kNoiseTolerance;
+      noise_ = e;
+      if (converged) break;
+      evaluate_residuals();  // whitened with the new noise for the next round's outlier test
+    }
+  }
+
+  // The fit at the final model and noise: residuals, outliers, chi^2 and BIC, the parameters,
+  // and with `covariance` the noise estimate and the uncertainties.
+  JointFit result() {
+    fit_.noise = noise_;
+    const std::vector<bool> inlier = record_residuals();
+    if (options_.covariance) fit_.noise_estimate = estimate_noise(inlier);
+    fit_.num_parameters = joint_parameter_count(type_, n_);
+    fit_.bic = fit_.chi2 + fit_.num_parameters * std::log(6.0 * n_);
+    model_->export_to(&fit_, inlier);
+    if (options_.covariance && have_info_) {
+      model_->uncertainty(info_, inlier, &fit_);
+      widen_for_serial_correlation(inlier);
+    }
+    return fit_;
+  }
+
+ private:
   // Per pose: the rotation residual in A's frame (e_A of se3_residual.hpp), its squared norm
   // whitened by the noise's direction dependence only (rot2, rad^2), the squared translation
   // residual, and s_i.
-  std::vector<Eigen::Vector3d> rot_a(n);
-  std::vector<double> rot2(n), trans2(n), s(n);
-  const auto evaluate = [&]() {
-    for (int i = 0; i < n; ++i) {
+  void evaluate_residuals() {
+    for (int i = 0; i < n_; ++i) {
       Eigen::Vector3d rot;
-      model->residual(i, &rot, &trans2[i]);
-      rot_a[i] = poses[i].R.transpose() * rot;
-      rot2[i] = (noise.rotation_whitening_a * rot_a[i]).squaredNorm();
-      s[i] = rot2[i] / square(noise.rotation_rad) + trans2[i] / square(noise.translation);
+      model_->residual(i, &rot, &trans2_[i]);
+      rot_a_[i] = poses_[i].R.transpose() * rot;
+      rot2_[i] = (noise_.rotation_whitening_a * rot_a_[i]).squaredNorm();
+      s_[i] = rot2_[i] / square(noise_.rotation_rad) + trans2_[i] / square(noise_.translation);
     }
-  };
-  // Noise from the inliers by REML (joint_models.hpp): one Fisher-scoring step per round.
-  Information info;
-  bool have_info = false;
-  const auto estimate_noise = [&](const std::vector<bool>& inlier) {
-    int m = 0;
-    double sr = 0, st = 0;
-    for (int i = 0; i < n; ++i)
-      if (inlier[i]) sr += rot2[i], st += trans2[i], ++m;
-    const int values_per_pose = type == JointType::planar ? 1 : 3;
-    have_info = model->information(noise, inlier, &info);
-    NoiseLevel e = noise;
-    Eigen::Vector2d effective_dof;
-    if (have_info) {
-      const Eigen::Vector2d dof(3 * m - info.hat_rotation, values_per_pose * m - info.hat_translation);
-      const Eigen::Vector2d chi2(sr / square(noise.rotation_rad), st / square(noise.translation));
-      Eigen::Vector2d score = Eigen::Vector2d::Zero();
-      for (int a = 0; a < 2; ++a) {
-        if (dof[a] > 0 && chi2[a] > 0) score[a] = 0.5 * dof[a] * std::log(chi2[a] / dof[a]);
-        const double I_aa = info.noise_information(a, a);
-        fit.noise_score_z[a] = I_aa > 0 ? 0.5 * (chi2[a] - dof[a]) / std::sqrt(I_aa) : 0.0;
-      }
-      // nu_a = 2 / (I^-1)_aa: the Schur complement of the other part's information, doubled.
-      const Eigen::Matrix2d& I = info.noise_information;
-      for (int a = 0; a < 2; ++a) {
-        const int b = 1 - a;
-        effective_dof[a] = 2.0 * (I(b, b) > 0 ? I(a, a) - I(a, b) * I(a, b) / I(b, b) : I(a, a));
-      }
-      Eigen::Vector2d step = Eigen::Vector2d::Zero();  // in log sigma^2
-      const double det = I.determinant();
-      if (det > 1e-12 * I(0, 0) * I(1, 1) && det > 0) {
-        step = I.inverse() * score;
-      } else {
-        for (int a = 0; a < 2; ++a) step[a] = I(a, a) > 0 ? score[a] / I(a, a) : 0.0;
-      }
-      // At most a factor 10 in sigma per round (a weakly determined part can take large steps).
-      const double kMaxStep = std::log(100.0);
-      for (int a = 0; a < 2; ++a) step[a] = std::clamp(step[a], -kMaxStep, kMaxStep);
-      e.rotation_rad *= std::exp(0.5 * step[0]);
-      e.translation *= std::exp(0.5 * step[1]);
-    } else {
-      // Rigid, prismatic: rotation and translation decouple, h_r = 3, h_t = 3 (rigid) or 4 + m.
-      effective_dof << 3 * m - 3.0, 3 * m - (type == JointType::prismatic ? 4.0 + m : 3.0);
-      if (effective_dof[0] > 0) e.rotation_rad = std::sqrt(sr / effective_dof[0]);
-      if (effective_dof[1] > 0) e.translation = std::sqrt(st / effective_dof[1]);
-    }
-    // Floors: 1e-3 of the start's noise (a rotation noise the fit cannot see from the
-    // translations tends to 0, where the information degenerates), and 1e-9 rad.
-    e.rotation_rad = std::max(e.rotation_rad, std::max(1e-9, 1e-3 * start.rotation_rad));
-    if (options.estimate_rotation_shape) {
-      // The direction dependence of the rotation noise (updated_rotation_whitening). Rigid and
-      // prismatic have no hat matrix: their mean rotation takes one dof per direction.
-      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-      for (int i = 0; i < n; ++i)
-        if (inlier[i]) {
-          const Eigen::Vector3d r = noise.rotation_whitening_a * rot_a[i] / noise.rotation_rad;
-          scatter += r * r.transpose();
-        }
-      const Eigen::Matrix3d expected_scatter =
-          have_info ? info.rotation_residual_dof : Eigen::Matrix3d(std::max(m - 1, 0) * Eigen::Matrix3d::Identity());
-      e.rotation_whitening_a = updated_rotation_whitening(noise.rotation_whitening_a, scatter, expected_scatter);
-    }
-    e.translation = std::max(e.translation, 1e-9 * (1.0 + start.translation));
-    fit.noise_dof[0] = std::max(effective_dof[0], 0.0);
-    fit.noise_dof[1] = std::max(effective_dof[1], 0.0);
-    fit.noise_estimable[0] = effective_dof[0] >= std::max(3.0, 0.3 * m);
-    fit.noise_estimable[1] = effective_dof[1] >= std::max(3.0, 0.1 * values_per_pose * m);
-    return e;
-  };
+  }
+
   // One least-squares fit of the active poses; only when a pose then lies beyond the outlier
   // threshold, the robust (Cauchy) fit of all poses decides the inliers and least squares is
   // repeated on them (so clean data is fitted with full efficiency, and no pose is left out
   // for good by an earlier decision).
-  const auto fit_once = [&]() {
-    model->solve(noise, false, active);
-    evaluate();
-    const auto beyond = std::count_if(s.begin(), s.end(), [&](double x) { return x > threshold; });
-    if (!options.robust || beyond == 0) {
-      if (std::find(active.begin(), active.end(), false) == active.end()) return;
+  void fit_once() {
+    model_->solve(noise_, false, active_);
+    evaluate_residuals();
+    const auto beyond = std::count_if(s_.begin(), s_.end(), [&](double x) { return x > threshold_; });
+    if (!options_.robust || beyond == 0) {
+      if (std::find(active_.begin(), active_.end(), false) == active_.end()) return;
       // Poses the start left out fit as well as the rest: take them back.
-      active.assign(n, true);
-      model->solve(noise, false, active);
-      evaluate();
+      active_.assign(n_, true);
+      model_->solve(noise_, false, active_);
+      evaluate_residuals();
       return;
     }
     // A model that leaves most poses beyond the threshold does not hold the motion; the robust
     // fit (breakdown point one half) cannot find a majority for it either, so its least-squares
     // fit stands.
-    if (2 * beyond > n) return;
-    model->solve(noise, true, std::vector<bool>(n, true));
-    evaluate();
-    for (int i = 0; i < n; ++i) active[i] = s[i] <= threshold;
-    if (std::count(active.begin(), active.end(), true) < 3) return;
-    model->solve(noise, false, active);
-    evaluate();
-  };
+    if (2 * beyond > n_) return;
+    model_->solve(noise_, true, std::vector<bool>(n_, true));
+    evaluate_residuals();
+    for (int i = 0; i < n_; ++i) active_[i] = s_[i] <= threshold_;
+    if (std::count(active_.begin(), active_.end(), true) < 3) return;
+    model_->solve(noise_, false, active_);
+    evaluate_residuals();
+  }
 
-  const int rounds = options.estimate_noise ? std::max(1, options.max_noise_rounds) : 1;
-  for (int round = 0; round < rounds; ++round) {
-    fit_once();
-    if (!options.estimate_noise) break;
-    std::vector<bool> inlier(n);
-    for (int i = 0; i < n; ++i) inlier[i] = !options.robust || s[i] <= threshold;
-    const NoiseLevel e = estimate_noise(inlier);
-    const bool converged = std::abs(e.rotation_rad / noise.rotation_rad - 1) < kNoiseTolerance &&
-                           std::abs(e.translation / noise.translation - 1) < kNoiseTolerance &&
-                           (e.rotation_whitening_a - noise.rotation_whitening_a).norm() < kNoiseTolerance;
-    noise = e;
-    if (converged) break;
-    evaluate();  // whitened with the new noise for the next round's outlier test
+  // Noise from the inliers by REML (joint_models.hpp): one Fisher-scoring step per round.
+  NoiseLevel estimate_noise(const std::vector<bool>& inlier) {
+    int m = 0;
+    double sr = 0, st = 0;
+    for (int i = 0; i < n_; ++i)
+      if (inlier[i]) sr += rot2_[i], st += trans2_[i], ++m;
+    const int values_per_pose = type_ == JointType::planar ? 1 : 3;
+    have_info_ = model_->information(noise_, inlier, &info_);
+    NoiseLevel e = noise_;
+    const Eigen::Vector2d effective_dof =
+        have_info_ ? reml_scoring_step(m, sr, st, values_per_pose, &e) : decoupled_noise(m, sr, st, &e);
+    // Floors: 1e-3 of the start's noise (a rotation noise the fit cannot see from the
+    // translations tends to 0, where the information degenerates), and 1e-9 rad.
+    e.rotation_rad = std::max(e.rotation_rad, std::max(1e-9, 1e-3 * start_.rotation_rad));
+    if (options_.estimate_rotation_shape) e.rotation_whitening_a = rotation_shape(inlier, m);
+    e.translation = std::max(e.translation, 1e-9 * (1.0 + start_.translation));
+    fit_.noise_dof[0] = std::max(effective_dof[0], 0.0);
+    fit_.noise_dof[1] = std::max(effective_dof[1], 0.0);
+    fit_.noise_estimable[0] = effective_dof[0] >= std::max(3.0, 0.3 * m);
+    fit_.noise_estimable[1] = effective_dof[1] >= std::max(3.0, 0.1 * values_per_pose * m);
+    return e;
   }
-  fit.noise = noise;
-  fit.outlier.resize(n);
-  fit.rotation_residual_rad.resize(n);
-  fit.translation_residual.resize(n);
-  fit.squared_residual = s;
-  fit.chi2 = 0;
-  std::vector<bool> inlier(n);
-  for (int i = 0; i < n; ++i) {
-    fit.outlier[i] = options.robust && s[i] > threshold;
-    fit.num_outliers += fit.outlier[i];
-    fit.rotation_residual_rad[i] = rot_a[i].norm();
-    fit.translation_residual[i] = std::sqrt(trans2[i]);
-    fit.chi2 += std::min(s[i], outlier_cost(n));
-    inlier[i] = !fit.outlier[i];
+
+  // One Fisher-scoring step of (log sigma_r^2, log sigma_t^2) from the information at the
+  // optimum (m inliers, sums sr, st of their squared residuals) into *e, and the REML score
+  // test of the current noise (fit.noise_score_z). Returns the effective dof of each part.
+  Eigen::Vector2d reml_scoring_step(int m, double sr, double st, int values_per_pose, NoiseLevel* e) {
+    const Eigen::Vector2d dof(3 * m - info_.hat_rotation, values_per_pose * m - info_.hat_translation);
+    const Eigen::Vector2d chi2(sr / square(noise_.rotation_rad), st / square(noise_.translation));
+    Eigen::Vector2d score = Eigen::Vector2d::Zero();
+    for (int a = 0; a < 2; ++a) {
+      if (dof[a] > 0 && chi2[a] > 0) score[a] = 0.5 * dof[a] * std::log(chi2[a] / dof[a]);
+      const double I_aa = info_.noise_information(a, a);
+      fit_.noise_score_z[a] = I_aa > 0 ? 0.5 * (chi2[a] - dof[a]) / std::sqrt(I_aa) : 0.0;
+    }
+    // nu_a = 2 / (I^-1)_aa: the Schur complement of the other part's information, doubled.
+    const Eigen::Matrix2d& I = info_.noise_information;
+    Eigen::Vector2d effective_dof;
+    for (int a = 0; a < 2; ++a) {
+      const int b = 1 - a;
+      effective_dof[a] = 2.0 * (I(b, b) > 0 ? I(a, a) - I(a, b) * I(a, b) / I(b, b) : I(a, a));
+    }
+    Eigen::Vector2d step = Eigen::Vector2d::Zero();  // in log sigma^2
+    const double det = I.determinant();
+    if (det > 1e-12 * I(0, 0) * I(1, 1) && det > 0) {
+      step = I.inverse() * score;
+    } else {
+      for (int a = 0; a < 2; ++a) step[a] = I(a, a) > 0 ? score[a] / I(a, a) : 0.0;
+    }
+    // At most a factor 10 in sigma per round (a weakly determined part can take large steps).
+    const double kMaxStep = std::log(100.0);
+    for (int a = 0; a < 2; ++a) step[a] = std::clamp(step[a], -kMaxStep, kMaxStep);
+    e->rotation_rad *= std::exp(0.5 * step[0]);
+    e->translation *= std::exp(0.5 * step[1]);
+    return effective_dof;
   }
-  if (options.covariance) fit.noise_estimate = estimate_noise(inlier);
-  fit.num_parameters = joint_parameter_count(type, n);
-  fit.bic = fit.chi2 + fit.num_parameters * std::log(6.0 * n);
-  model->export_to(&fit, inlier);
-  if (options.covariance && have_info) {
-    model->uncertainty(info, inlier, &fit);
-    // Serial correlation (joint_models.hpp): lag-1 autocorrelation of the whitened rotation
-    // residuals over consecutive inliers, and the AR(1) variance factor of the error bars.
+
+  // Rigid, prismatic: rotation and translation decouple, h_r = 3, h_t = 3 (rigid) or 4 + m, so
+  // each sigma is its residuals' RMS over the remaining dof. Returns those dof.
+  Eigen::Vector2d decoupled_noise(int m, double sr, double st, NoiseLevel* e) const {
+    Eigen::Vector2d effective_dof;
+    effective_dof << 3 * m - 3.0, 3 * m - (type_ == JointType::prismatic ? 4.0 + m : 3.0);
+    if (effective_dof[0] > 0) e->rotation_rad = std::sqrt(sr / effective_dof[0]);
+    if (effective_dof[1] > 0) e->translation = std::sqrt(st / effective_dof[1]);
+    return effective_dof;
+  }
+
+  // The direction dependence of the rotation noise (updated_rotation_whitening) from the
+  // scatter of the m inliers' whitened rotation residuals. Rigid and prismatic have no hat
+  // matrix: their mean rotation takes one dof per direction.
+  Eigen::Matrix3d rotation_shape(const std::vector<bool>& inlier, int m) const {
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < n_; ++i)
+      if (inlier[i]) {
+        const Eigen::Vector3d r = noise_.rotation_whitening_a * rot_a_[i] / noise_.rotation_rad;
+        scatter += r * r.transpose();
+      }
+    const Eigen::Matrix3d expected_scatter =
+        have_info_ ? info_.rotation_residual_dof : Eigen::Matrix3d(std::max(m - 1, 0) * Eigen::Matrix3d::Identity());
+    return updated_rotation_whitening(noise_.rotation_whitening_a, scatter, expected_scatter);
+  }
+
+  // Per-pose residuals, outliers and the chi^2 (each pose's s_i capped at outlier_cost) of the
+  // fit; returns the inliers.
+  std::vector<bool> record_residuals() {
+    fit_.outlier.resize(n_);
+    fit_.rotation_residual_rad.resize(n_);
+    fit_.translation_residual.resize(n_);
+    fit_.squared_residual = s_;
+    fit_.chi2 = 0;
+    std::vector<bool> inlier(n_);
+    for (int i = 0; i < n_; ++i) {
+      fit_.outlier[i] = options_.robust && s_[i] > threshold_;
+      fit_.num_outliers += fit_.outlier[i];
+      fit_.rotation_residual_rad[i] = rot_a_[i].norm();
+      fit_.translation_residual[i] = std::sqrt(trans2_[i]);
+      fit_.chi2 += std::min(s_[i], outlier_cost(n_));
+      inlier[i] = !fit_.outlier[i];
+    }
+    return inlier;
+  }
+
+  // Serial correlation (joint_models.hpp): lag-1 autocorrelation of the whitened rotation
+  // residuals over consecutive inliers, and the AR(1) variance factor of the error bars.
+  void widen_for_serial_correlation(const std::vector<bool>& inlier) {
     double lagged = 0, total = 0;
     int pairs = 0;
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n_; ++i) {
       if (!inlier[i]) continue;
-      const Eigen::Vector3d e = noise.rotation_whitening_a * rot_a[i];
+      const Eigen::Vector3d e = noise_.rotation_whitening_a * rot_a_[i];
       total += e.squaredNorm();
-      if (i + 1 < n && inlier[i + 1]) lagged += e.dot(noise.rotation_whitening_a * rot_a[i + 1]), ++pairs;
+      if (i + 1 < n_ && inlier[i + 1]) lagged += e.dot(noise_.rotation_whitening_a * rot_a_[i + 1]), ++pairs;
     }
     const double rho = total > 0 ? lagged / total : 0.0;
-    fit.serial_correlation = rho;
+    fit_.serial_correlation = rho;
     if (rho * std::sqrt(3.0 * pairs) >= 3.0) {
       const double factor = std::sqrt((1 + std::min(rho, 0.99)) / (1 - std::min(rho, 0.99)));
-      for (double* u : {&fit.uncertainty.axis_a_deg, &fit.uncertainty.axis_b_deg, &fit.uncertainty.center_a,
-                        &fit.uncertainty.center_b})
+      for (double* u : {&fit_.uncertainty.axis_a_deg, &fit_.uncertainty.axis_b_deg, &fit_.uncertainty.center_a,
+                        &fit_.uncertainty.center_b})
         *u *= factor;
     }
   }
-  return fit;
+
+  const JointType type_;
+  const std::vector<RigidPose>& poses_;
+  const JointFitOptions& options_;
+  const NoiseLevel& start_;  // the start's noise (joint_fit_start)
+  const int n_;
+  const double threshold_;  // outlier threshold on s_i
+  std::vector<bool> active_;
+  std::unique_ptr<Model> model_;
+  NoiseLevel noise_;
+  JointFit fit_;
+  std::vector<Eigen::Vector3d> rot_a_;
+  std::vector<double> rot2_, trans2_, s_;
+  Information info_;  // at the last estimate_noise(), when have_info_
+  bool have_info_ = false;
+};
+
+JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const JointFitOptions& options,
+                 const JointFitStart& fit_start, const JointFit* previous) {
+  FitState state(type, poses, options, fit_start, previous);
+  state.fit_with_noise_rounds();
+  return state.result();
 }
 
 }  // namespace
