@@ -123,14 +123,13 @@ struct ArrowLayout {
   Eigen::Matrix<double, NL, 1> latent_free = Eigen::Matrix<double, NL, 1>::Ones();
 };
 
+// The Levenberg-Marquardt solve of one ArrowLayout problem (above) over `poses`.
 // Evaluate(i, residuals, jacobians): pose i's residual and, when jacobians is not null, the
 // row-major Jacobians of every global block then of its joint-variable block (Ceres's
 // CostFunction convention). Latent(i): pose i's joint-variable block.
 template <int Rows, int NG, int NL, class Evaluate, class Latent>
-void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double kernel_scale,
-                 double chi2_tolerance, Evaluate evaluate, Latent latent) {
+class ArrowSolver {
   static_assert(NL <= NG, "the joint-variable block's Jacobian uses the globals' buffer size");
-  constexpr int kMaxIterations = 20;
   using MatG = Eigen::Matrix<double, NG, NG>;
   using VecG = Eigen::Matrix<double, NG, 1>;
   using MatL = Eigen::Matrix<double, NL, NL>;
@@ -138,112 +137,182 @@ void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>
   using MatLG = Eigen::Matrix<double, NL, NG>;
   using VecR = Eigen::Matrix<double, Rows, 1>;
   using MatJ = Eigen::Matrix<double, Rows, NG + NL>;
-  const int m = static_cast<int>(poses.size());
-  const int num_blocks = static_cast<int>(layout.global_blocks.size());
-  std::array<double*, NG> global_value;  // global column -> its value
-  for (int b = 0, c = 0; b < num_blocks; ++b)
-    for (int k = 0; k < layout.global_block_sizes[b]; ++k) global_value[c++] = layout.global_blocks[b] + k;
-  const CauchyKernel cauchy(kernel_scale);
-  const auto weight = [&](double s) { return kernel_scale > 0 ? cauchy.weight(s) : 1.0; };
-  const auto loss = [&](double s) { return kernel_scale > 0 ? cauchy.loss(s) : s; };
-  const auto cost = [&]() {
+  using RowMajor = Eigen::Matrix<double, Rows, Eigen::Dynamic, Eigen::RowMajor, Rows, NG>;
+
+ public:
+  ArrowSolver(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double kernel_scale,
+              Evaluate& evaluate, Latent& latent)
+      : layout_(layout),
+        poses_(poses),
+        m_(static_cast<int>(poses.size())),
+        num_blocks_(static_cast<int>(layout.global_blocks.size())),
+        kernel_scale_(kernel_scale),
+        cauchy_(kernel_scale),
+        evaluate_(evaluate),
+        latent_(latent),
+        J_(m_),
+        r_(m_),
+        w_(m_),
+        H_ll_(m_),
+        A_ll_inv_(m_),
+        H_lg_(m_),
+        g_l_(m_),
+        step_l_(m_),
+        block_jacobian_(num_blocks_ + 1),
+        jacobian_ptr_(num_blocks_ + 1) {
+    for (int b = 0, c = 0; b < num_blocks_; ++b)
+      for (int k = 0; k < layout.global_block_sizes[b]; ++k) global_value_[c++] = layout.global_blocks[b] + k;
+    for (int b = 0; b < num_blocks_; ++b) block_jacobian_[b].resize(Rows, layout.global_block_sizes[b]);
+    block_jacobian_[num_blocks_].resize(Rows, NL);
+    for (int b = 0; b <= num_blocks_; ++b) jacobian_ptr_[b] = block_jacobian_[b].data();
+  }
+
+  // Trust-region iterations from the current values (at most kMaxIterations).
+  void minimise(double chi2_tolerance) {
+    constexpr int kMaxIterations = 20;
+    linearise();
+    double current = 0;
+    for (int k = 0; k < m_; ++k) current += 0.5 * loss(r_[k].squaredNorm());
+    double radius = 1e4, v = 2;
+    for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+      form_normal_equations();
+      const VecG step_g = solve_reduced_system(1.0 / radius);
+      double step_norm2 = 0, value_norm2 = 0;
+      const double predicted = back_substitute(step_g, &step_norm2, &value_norm2);
+      if (!(predicted > 0)) break;  // at a stationary point
+      move(step_g, 1.0);
+      const double trial = cost();
+      const double quality = (current - trial) / predicted;
+      if (std::isfinite(trial) && quality > 1e-3) {
+        const double change = current - trial;
+        current = trial;
+        radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+        v = 2;
+        // Ends: chi^2 change below the tolerance, or relative changes of cost or parameters at
+        // rounding level.
+        if (change < 0.5 * chi2_tolerance || change <= 1e-9 * (current + change)) break;
+        if (step_norm2 <= 1e-20 * (value_norm2 + 1e-10)) break;
+        linearise();
+        continue;
+      }
+      move(step_g, -1.0);
+      radius /= v;
+      v *= 2;
+    }
+  }
+
+ private:
+  double weight(double s) const { return kernel_scale_ > 0 ? cauchy_.weight(s) : 1.0; }
+  double loss(double s) const { return kernel_scale_ > 0 ? cauchy_.loss(s) : s; }
+
+  // The robust cost at the current values.
+  double cost() const {
     double c = 0;
     VecR residual;
-    for (int i : poses) {
-      evaluate(i, residual.data(), nullptr);
+    for (int i : poses_) {
+      evaluate_(i, residual.data(), nullptr);
       c += loss(residual.squaredNorm());
     }
     return 0.5 * c;
-  };
-  // Per pose: the Jacobian (globals, then joint variables; held columns zero), the residual,
-  // the loss weight, and the blocks of the elimination.
-  std::vector<MatJ> J(m);
-  std::vector<VecR> r(m);
-  std::vector<double> w(m);
-  std::vector<MatL> H_ll(m), A_ll_inv(m);
-  std::vector<MatLG> H_lg(m);
-  std::vector<VecL> g_l(m), step_l(m);
-  using RowMajor = Eigen::Matrix<double, Rows, Eigen::Dynamic, Eigen::RowMajor, Rows, NG>;
-  std::vector<RowMajor> block_jacobian(num_blocks + 1);
-  std::vector<double*> jacobian_ptr(num_blocks + 1);
-  for (int b = 0; b < num_blocks; ++b) block_jacobian[b].resize(Rows, layout.global_block_sizes[b]);
-  block_jacobian[num_blocks].resize(Rows, NL);
-  for (int b = 0; b <= num_blocks; ++b) jacobian_ptr[b] = block_jacobian[b].data();
-  const auto linearise = [&]() {
-    for (int k = 0; k < m; ++k) {
-      evaluate(poses[k], r[k].data(), jacobian_ptr.data());
-      w[k] = weight(r[k].squaredNorm());
-      for (int b = 0, c = 0; b <= num_blocks; ++b) {
-        J[k].middleCols(c, block_jacobian[b].cols()) = block_jacobian[b];
-        c += static_cast<int>(block_jacobian[b].cols());
-      }
-      J[k].template leftCols<NG>() *= layout.global_free.asDiagonal();
-      J[k].template rightCols<NL>() *= layout.latent_free.asDiagonal();
-    }
-  };
-  const auto move = [&](const VecG& step_g, double sign) {
-    for (int c = 0; c < NG; ++c) *global_value[c] += sign * step_g[c];
-    for (int k = 0; k < m; ++k) Eigen::Map<VecL>(latent(poses[k])) += sign * step_l[k];
-  };
-  linearise();
-  double current = 0;
-  for (int k = 0; k < m; ++k) current += 0.5 * loss(r[k].squaredNorm());
-  double radius = 1e4, v = 2;
-  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
-    MatG H_gg = MatG::Zero();
-    VecG g_g = VecG::Zero();
-    for (int k = 0; k < m; ++k) {
-      const auto Jg = J[k].template leftCols<NG>();
-      const auto Jl = J[k].template rightCols<NL>();
-      H_gg.noalias() += w[k] * Jg.transpose() * Jg;
-      g_g.noalias() += w[k] * Jg.transpose() * r[k];
-      H_ll[k].noalias() = w[k] * Jl.transpose() * Jl;
-      H_lg[k].noalias() = w[k] * Jl.transpose() * Jg;
-      g_l[k].noalias() = w[k] * Jl.transpose() * r[k];
-    }
-    const double lambda = 1.0 / radius;
-    MatG S = H_gg;
-    S.diagonal() += lambda * H_gg.diagonal().cwiseMax(1e-6) + (VecG::Ones() - layout.global_free);
-    VecG b = -g_g;
-    for (int k = 0; k < m; ++k) {
-      MatL A = H_ll[k];
-      A.diagonal() += lambda * H_ll[k].diagonal().cwiseMax(1e-6) + (VecL::Ones() - layout.latent_free);
-      A_ll_inv[k] = A.inverse();
-      const MatLG X = A_ll_inv[k] * H_lg[k];
-      S.noalias() -= H_lg[k].transpose() * X;
-      b.noalias() += X.transpose() * g_l[k];
-    }
-    const VecG step_g = S.ldlt().solve(b);
-    double predicted = 0;  // model decrease -(g^T d + 1/2 |J d|_w^2), undamped
-    double step_norm2 = step_g.squaredNorm(), value_norm2 = 0;
-    for (int c = 0; c < NG; ++c) value_norm2 += *global_value[c] * *global_value[c];
-    for (int k = 0; k < m; ++k) {
-      step_l[k].noalias() = -A_ll_inv[k] * (g_l[k] + H_lg[k] * step_g);
-      const VecR Jd = J[k].template leftCols<NG>() * step_g + J[k].template rightCols<NL>() * step_l[k];
-      predicted -= w[k] * (r[k].dot(Jd) + 0.5 * Jd.squaredNorm());
-      step_norm2 += step_l[k].squaredNorm();
-      value_norm2 += Eigen::Map<const VecL>(latent(poses[k])).squaredNorm();
-    }
-    if (!(predicted > 0)) break;  // at a stationary point
-    move(step_g, 1.0);
-    const double trial = cost();
-    const double quality = (current - trial) / predicted;
-    if (std::isfinite(trial) && quality > 1e-3) {
-      const double change = current - trial;
-      current = trial;
-      radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
-      v = 2;
-      // Ends: chi^2 change below the tolerance, or relative changes of cost or parameters at
-      // rounding level.
-      if (change < 0.5 * chi2_tolerance || change <= 1e-9 * (current + change)) break;
-      if (step_norm2 <= 1e-20 * (value_norm2 + 1e-10)) break;
-      linearise();
-      continue;
-    }
-    move(step_g, -1.0);
-    radius /= v;
-    v *= 2;
   }
+
+  // Per pose at the current values: the Jacobian (globals, then joint variables; held columns
+  // zero), the residual and the loss weight.
+  void linearise() {
+    for (int k = 0; k < m_; ++k) {
+      evaluate_(poses_[k], r_[k].data(), jacobian_ptr_.data());
+      w_[k] = weight(r_[k].squaredNorm());
+      for (int b = 0, c = 0; b <= num_blocks_; ++b) {
+        J_[k].middleCols(c, block_jacobian_[b].cols()) = block_jacobian_[b];
+        c += static_cast<int>(block_jacobian_[b].cols());
+      }
+      J_[k].template leftCols<NG>() *= layout_.global_free.asDiagonal();
+      J_[k].template rightCols<NL>() *= layout_.latent_free.asDiagonal();
+    }
+  }
+
+  // The blocks H_gg, g_g and per pose H_ll, H_lg, g_l of H = sum_i w_i J_i^T J_i and
+  // g = sum_i w_i J_i^T r_i.
+  void form_normal_equations() {
+    H_gg_.setZero();
+    g_g_.setZero();
+    for (int k = 0; k < m_; ++k) {
+      const auto Jg = J_[k].template leftCols<NG>();
+      const auto Jl = J_[k].template rightCols<NL>();
+      H_gg_.noalias() += w_[k] * Jg.transpose() * Jg;
+      g_g_.noalias() += w_[k] * Jg.transpose() * r_[k];
+      H_ll_[k].noalias() = w_[k] * Jl.transpose() * Jl;
+      H_lg_[k].noalias() = w_[k] * Jl.transpose() * Jg;
+      g_l_[k].noalias() = w_[k] * Jl.transpose() * r_[k];
+    }
+  }
+
+  // The globals' step dg of the damped system, each pose's variables eliminated:
+  //   S dg = -g_g + sum_i H_lg,i^T A_ll,i^-1 g_l,i   (keeps A_ll,i^-1 for back_substitute).
+  VecG solve_reduced_system(double lambda) {
+    MatG S = H_gg_;
+    S.diagonal() += lambda * H_gg_.diagonal().cwiseMax(1e-6) + (VecG::Ones() - layout_.global_free);
+    VecG b = -g_g_;
+    for (int k = 0; k < m_; ++k) {
+      MatL A = H_ll_[k];
+      A.diagonal() += lambda * H_ll_[k].diagonal().cwiseMax(1e-6) + (VecL::Ones() - layout_.latent_free);
+      A_ll_inv_[k] = A.inverse();
+      const MatLG X = A_ll_inv_[k] * H_lg_[k];
+      S.noalias() -= H_lg_[k].transpose() * X;
+      b.noalias() += X.transpose() * g_l_[k];
+    }
+    return S.ldlt().solve(b);
+  }
+
+  // Each pose's step dl_i = -A_ll,i^-1 (g_l,i + H_lg,i dg); returns the model decrease
+  // -(g^T d + 1/2 |J d|_w^2), undamped, and adds up the squared norms of the step and of the
+  // values.
+  double back_substitute(const VecG& step_g, double* step_norm2, double* value_norm2) {
+    double predicted = 0;
+    *step_norm2 = step_g.squaredNorm();
+    *value_norm2 = 0;
+    for (int c = 0; c < NG; ++c) *value_norm2 += *global_value_[c] * *global_value_[c];
+    for (int k = 0; k < m_; ++k) {
+      step_l_[k].noalias() = -A_ll_inv_[k] * (g_l_[k] + H_lg_[k] * step_g);
+      const VecR Jd = J_[k].template leftCols<NG>() * step_g + J_[k].template rightCols<NL>() * step_l_[k];
+      predicted -= w_[k] * (r_[k].dot(Jd) + 0.5 * Jd.squaredNorm());
+      *step_norm2 += step_l_[k].squaredNorm();
+      *value_norm2 += Eigen::Map<const VecL>(latent_(poses_[k])).squaredNorm();
+    }
+    return predicted;
+  }
+
+  // Adds sign times the step (globals step_g, joint variables step_l) to the values.
+  void move(const VecG& step_g, double sign) {
+    for (int c = 0; c < NG; ++c) *global_value_[c] += sign * step_g[c];
+    for (int k = 0; k < m_; ++k) Eigen::Map<VecL>(latent_(poses_[k])) += sign * step_l_[k];
+  }
+
+  const ArrowLayout<Rows, NG, NL>& layout_;
+  const std::vector<int>& poses_;
+  const int m_;
+  const int num_blocks_;
+  const double kernel_scale_;  // Cauchy scale (0: least squares)
+  const CauchyKernel cauchy_;
+  Evaluate& evaluate_;
+  Latent& latent_;
+  std::array<double*, NG> global_value_;  // global column -> its value
+  std::vector<MatJ> J_;
+  std::vector<VecR> r_;
+  std::vector<double> w_;
+  std::vector<MatL> H_ll_, A_ll_inv_;
+  std::vector<MatLG> H_lg_;
+  std::vector<VecL> g_l_, step_l_;
+  MatG H_gg_;
+  VecG g_g_;
+  std::vector<RowMajor> block_jacobian_;
+  std::vector<double*> jacobian_ptr_;
+};
+
+template <int Rows, int NG, int NL, class Evaluate, class Latent>
+void solve_arrow(const ArrowLayout<Rows, NG, NL>& layout, const std::vector<int>& poses, double kernel_scale,
+                 double chi2_tolerance, Evaluate evaluate, Latent latent) {
+  ArrowSolver<Rows, NG, NL, Evaluate, Latent>(layout, poses, kernel_scale, evaluate, latent).minimise(chi2_tolerance);
 }
 
 // The solve of every iterative model, in two passes: the active poses fit every parameter
