@@ -10,6 +10,8 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "cost_functions.hpp"
 #include "jointscan/core/robust_kernel.hpp"
@@ -975,8 +977,9 @@ class FitState {
   }
 
   // The fit at the final model and noise: residuals, outliers, chi^2 and BIC, the parameters,
-  // and with `covariance` the noise estimate and the uncertainties.
-  JointFit result() {
+  // and with `covariance` the noise estimate and the uncertainties. The state's last step: the
+  // fit is moved out.
+  JointFit result() && {
     fit_.noise = noise_;
     const std::vector<bool> inlier = record_residuals();
     if (options_.covariance) fit_.noise_estimate = estimate_noise(inlier);
@@ -987,7 +990,7 @@ class FitState {
       model_->uncertainty(info_, inlier, &fit_);
       widen_for_serial_correlation(inlier);
     }
-    return fit_;
+    return std::move(fit_);
   }
 
  private:
@@ -1175,7 +1178,7 @@ JointFit run_fit(JointType type, const std::vector<RigidPose>& poses, const Join
                  const JointFitStart& fit_start, const JointFit* previous) {
   FitState state(type, poses, options, fit_start, previous);
   state.fit_with_noise_rounds();
-  return state.result();
+  return std::move(state).result();
 }
 
 }  // namespace

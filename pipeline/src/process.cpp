@@ -390,7 +390,6 @@ class Relabeller {
     timed(&seconds_->segment, [&] {
       segmenter_ = std::make_unique<segmentation::MotionSegmenter>(std::move(geometry), scale, c.threads);
       a->labels = segmenter_->label_from_base_alignment(a->T_ref_from_base);
-      return 0;
     });
   }
   void operator()() const {
@@ -586,7 +585,6 @@ void check_part_fits(const ChainContext& c, Analysis* a) {
   timed(&c.seconds->estimate, [&] {
     a->fit_base = part_fit(a->scans, a->labels, kBase, a->T_ref_from_base, c.match_distance, c.threads);
     a->fit_moving = part_fit(a->scans, a->labels, kMoving, a->T_ref_from_moving, c.match_distance, c.threads);
-    return 0;
   });
   const double limit = max_fit_rms(a->chain_agreement, c.noise);
   const FitCheck check = fit_check(a->fit_base, a->fit_moving, limit);
