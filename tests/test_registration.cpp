@@ -142,6 +142,28 @@ TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
 // with Gaussian noise of 2e-4 along its normal, sampled so that a 12-point neighbourhood
 // bends by more than the noise (the residual of a plane reads 2.0 times the noise, 3.6 times
 // at half the density); the estimate is the noise, at full and at half density.
+// Depth quantised in steps, as a structured-light camera's disparity levels are a few metres
+// away (2 cm steps at 2.7 m in the simulated 320 x 240 frames): a plane at 0.5 to the depth
+// axis, its depth rounded to steps of 2 at irregular positions about 1 apart, lies in terraces
+// 4 wide, and most 12-point neighbourhoods fit exactly (median residual 0). The estimate then
+// comes from the neighbourhoods that straddle steps: not 0 (every noise-scaled threshold
+// downstream would collapse with it), though the quadric absorbs most of a step, so it stays
+// well below the rounding's step / sqrt(12) (0.1 of it here).
+TEST(LocalGeometry, QuantisedDepthIsNotNoiseFree) {
+  const double step = 2.0;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 20000; ++i) {
+    const double x = 200 * u(rng), y = 100 * u(rng);
+    points.emplace_back(x, y, step * std::round((0.5 * x + 0.02 * y) / step));
+  }
+  const double rounding = step / std::sqrt(12.0);
+  const double sigma = estimate_noise_sigma(points);
+  EXPECT_GT(sigma, 0.05 * rounding);
+  EXPECT_LT(sigma, rounding);
+}
+
 TEST(LocalGeometry, NoiseOnACurvedSurfaceIsNotCurvature) {
   std::mt19937 rng(21);
   std::normal_distribution<double> g(0, 1);

@@ -234,17 +234,16 @@ TEST(MotionSegmenter, NoJointMotionGivesNoMovingPart) {
 struct BackgroundScore {
   std::size_t table = 0, table_found = 0, object = 0, object_masked = 0;
 };
-BackgroundScore background_score(const std::string& name, bool table, int seed, bool reposition = true) {
+BackgroundScore background_score(const std::string& name, const sim::ScanPlan& scene, int seed,
+                                 sim::SensorKind sensor = sim::SensorKind::laser) {
   const sim::ArticulatedObject object = sim::builtin_object(name);
-  sim::ScanPlan plan;
+  sim::ScanPlan plan = scene;
   plan.joint_values = sim::default_joint_values(object, 4);
-  plan.table = table;
-  plan.reposition = reposition;
   plan.seed = seed;
   sim::PinholeCamera camera;
   camera.width = 240;
   camera.height = 180;
-  const sim::SensorSetup setup = sim::default_sensor_setup(object, plan, camera);
+  const sim::SensorSetup setup = sim::default_sensor_setup(object, plan, camera, 0.0, sensor);
   const sim::ScanSession session = sim::simulate_session(object, setup, plan, true, true);
   BackgroundScore score;
   for (const auto& scan : session.scans) {
@@ -264,7 +263,9 @@ BackgroundScore background_score(const std::string& name, bool table, int seed, 
 
 TEST(BackgroundPlanes, TableUnderEachObjectFoundAndTheObjectKept) {
   for (const std::string name : {"pliers", "laptop", "cabinet"}) {
-    const BackgroundScore s = background_score(name, true, 3);
+    sim::ScanPlan on_table;
+    on_table.table = on_table.reposition = true;
+    const BackgroundScore s = background_score(name, on_table, 3);
     ASSERT_GT(s.table, 0u) << name;
     EXPECT_GT(s.table_found, 0.95 * s.table) << name << ": " << s.table_found << " of " << s.table;
     // Only the object's points within the inlier distance of the table (its bottom rim).
@@ -280,8 +281,49 @@ TEST(BackgroundPlanes, NoneOnAnIsolatedObject) {
   for (const std::string name : {"pliers", "laptop", "cabinet"})
     for (int seed : {1, 2, 5})
       for (bool reposition : {false, true}) {
-        const BackgroundScore s = background_score(name, false, seed, reposition);
+        sim::ScanPlan isolated;
+        isolated.reposition = reposition;
+        const BackgroundScore s = background_score(name, isolated, seed);
         EXPECT_EQ(s.object_masked, 0u) << name << " seed " << seed << (reposition ? " repositioned" : "") << ": "
                                        << s.object_masked << " of " << s.object;
       }
+  // Under depth-camera noise, over the three objects and two seeds: at most 0.5% of the object
+  // (0 under structured light, 0.4% under ToF; before the plane's noise tail and the size of the
+  // object in front were allowed for, 3.4% under ToF: faces of the pliers and the laptop).
+  for (const sim::SensorKind sensor : {sim::SensorKind::structured_light, sim::SensorKind::tof}) {
+    BackgroundScore total;
+    for (const std::string name : {"pliers", "laptop", "cabinet"})
+      for (int seed : {1, 2}) {
+        const BackgroundScore s = background_score(name, sim::ScanPlan{}, seed, sensor);
+        total.object += s.object, total.object_masked += s.object_masked;
+      }
+    EXPECT_LT(total.object_masked, 0.005 * total.object) << sim::sensor_kind_name(sensor) << ": "
+                                                         << total.object_masked << " of " << total.object;
+  }
+}
+
+
+// A hand-held camera carried around the object in a room (floor and two walls): under each
+// sensor's noise, over the three objects and two seeds, at least 90% of the room's points are
+// found as background and at most 2% of the object's are taken for it (before the footprint
+// test, a wall the object casts no shadow on failed and took the floor with it: 0 to 50% found).
+// The room's points missed are those of a wall the camera sees from behind once carried past
+// its end, which the object is not in front of.
+TEST(BackgroundPlanes, FloorAndWallsSeenByAHandHeldCamera) {
+  sim::ScanPlan room;
+  room.floor = room.walls = room.handheld = true;
+  for (const sim::SensorKind sensor :
+       {sim::SensorKind::laser, sim::SensorKind::structured_light, sim::SensorKind::tof}) {
+    BackgroundScore total;
+    for (const std::string name : {"pliers", "laptop", "cabinet"})
+      for (int seed : {1, 2}) {
+        const BackgroundScore s = background_score(name, room, seed, sensor);
+        ASSERT_GT(s.table, 0u) << name;
+        total.table += s.table, total.table_found += s.table_found;
+        total.object += s.object, total.object_masked += s.object_masked;
+      }
+    const std::string kind = sim::sensor_kind_name(sensor);
+    EXPECT_GT(total.table_found, 0.9 * total.table) << kind << ": " << total.table_found << " of " << total.table;
+    EXPECT_LT(total.object_masked, 0.02 * total.object) << kind << ": " << total.object_masked << " of " << total.object;
+  }
 }

@@ -8,6 +8,7 @@
 #include "jointscan/core/errors.hpp"
 #include "jointscan/core/input_file.hpp"
 #include "jointscan/io/json_eigen.hpp"
+#include "part_alignment.hpp"
 
 namespace jointscan::pipeline {
 
@@ -17,6 +18,15 @@ using nlohmann::json;
 
 // A report holds some kilobytes per scan: 64 MiB is tens of thousands of scans.
 constexpr std::uintmax_t kMaxReportBytes = std::uintmax_t{64} << 20;
+
+// A scan's part fits held: each within max_fit_rms, and each part with points on the other
+// scans' points of that part (an RMS over no matched points says nothing).
+bool fit_held(const ScanReport& s, double max_fit_rms) {
+  auto held = [&](double rms, double overlap, std::size_t points) {
+    return rms <= max_fit_rms && (points == 0 || overlap >= kMinOverlapFraction);
+  };
+  return held(s.rms_base, s.overlap_base, s.points_base) && held(s.rms_moving, s.overlap_moving, s.points_moving);
+}
 
 json joint_json(const JointReport& j) {
   auto axis_or_null = [&](const Eigen::Vector3d& v) { return j.has_axis ? json_vector(v) : json(); };
@@ -68,7 +78,7 @@ std::string report_json(const Report& report) {
                              {"fit_moving_sigma", in_sigmas(s.rms_moving)},
                              {"overlap_base", s.overlap_base},
                              {"overlap_moving", s.overlap_moving},
-                             {"fit_held", s.rms_base <= q.max_fit_rms && s.rms_moving <= q.max_fit_rms}});
+                             {"fit_held", fit_held(s, q.max_fit_rms)}});
   }
   out["quality"] = {{"noise_sigma", q.noise_sigma},
                     {"chain_agreement", q.chain_agreement},

@@ -127,13 +127,20 @@ namespace {
 // the floor it gives for one half of a scan against the other is 1.5 times the residual scale
 // actually seen there (the quadric's: 0.92-0.97 times). On simulated scans (pliers, noise
 // along the ray) the quadric estimate is 0.97-1.0 times the median noise along the normal.
-// At least 10 neighbours (k is raised to it); 0 for fewer than 7 points.
+// At least 10 neighbours (k is raised to it); 0 for fewer than 7 points. When that median is
+// below kQuantisedNoiseFraction of the median neighbourhood radius (most neighbourhoods fit
+// exactly, as on the depth steps of a quantised sensor), the RMS over the neighbourhoods without
+// their worst tenth instead: on simulated structured-light frames of a cabinet 2.7 m away (29
+// depth levels 2 cm apart on the object) the median was 0 in 12 of 16 scans, and every
+// noise-scaled test downstream with it; the RMS gave 2.3-2.4 mm. It underestimates the steps'
+// own noise (step / sqrt(12), 6 mm there): a quadric through 12 points absorbs most of a step.
+constexpr double kQuantisedNoiseFraction = 1e-6;
 double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
                            int k, int max_samples, int threads) {
   k = std::min<int>(std::max(k, 10), static_cast<int>(points.size()));
   if (k < 7) return 0.0;
   const std::vector<Eigen::Vector3d> queries = every_nth(points, max_samples);
-  std::vector<double> rms(queries.size());
+  std::vector<double> rms(queries.size()), radius(queries.size());
   parallel_for_blocks(Blocks(static_cast<int>(queries.size())), threads, [&](int begin, int end, int) {
     std::vector<int> index(k);
     std::vector<float> d2(k);
@@ -167,9 +174,20 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
         sum2 += r * r;
       }
       rms[i] = std::isfinite(sum2) ? std::sqrt(sum2 / k) : 0.0;
+      radius[i] = std::sqrt(static_cast<double>(d2[k - 1]));
     }
   });
-  return median(rms) * std::sqrt(static_cast<double>(k) / (k - 6));
+  const double dof = std::sqrt(static_cast<double>(k) / (k - 6));
+  const double sigma = median(rms);
+  if (sigma > kQuantisedNoiseFraction * median(radius)) return sigma * dof;
+  // Most neighbourhoods fit exactly: depth quantised in steps (a structured-light camera's
+  // disparity levels at a few metres) puts most of them on one step. The noise is then in the
+  // neighbourhoods that straddle steps: the RMS over all but the worst tenth (edges).
+  std::sort(rms.begin(), rms.end());
+  rms.resize(rms.size() - rms.size() / 10);
+  double sum2 = 0;
+  for (double r : rms) sum2 += r * r;
+  return rms.empty() ? 0.0 : std::sqrt(sum2 / rms.size()) * dof;
 }
 
 }  // namespace
