@@ -220,6 +220,26 @@ TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
   EXPECT_GE(score.label_accuracy, 0.95);
 }
 
+// A hand-held laser scanner carried around the pliers on the floor of a room with two walls
+// (simulate --handheld --floor --walls): the floor and the walls are found as background in every
+// scan (a wall the pliers cast no shadow on is background by their footprint,
+// docs/pipeline.md#background) and the joint meets the laser figures. Before, the failing wall
+// took the floor with it, the floor stayed in the scans as a part, and the run gave no result
+// after 120 s. Measured (seed 2): axis 0.25 deg, position 0.06%, worst angle 0.07 deg, labels
+// 97.5%.
+TEST(ProcessBackground, HandHeldScannerInARoom) {
+  TempDir dir("process_room");
+  const auto result = simulate_and_process(
+      dir, "--object builtin:pliers --scans 8 --handheld --floor --walls --width 320 --height 240 --seed 2");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(dir.file("scans"), dir.file("out"));
+  ASSERT_TRUE(score.has_axis) << score.type;
+  EXPECT_LE(score.axis_error_deg, 0.5);
+  EXPECT_LE(score.position_error_fraction, 0.005);
+  EXPECT_LE(score.max_angle_error_deg, 0.5);
+  EXPECT_GE(score.label_accuracy, 0.97);
+}
+
 // The laptop seen by a structured-light camera (simulate --sensor structured-light, seed 2): its
 // keyboard and lid are flat, and each slides along its plane as it is registered, so that the
 // joint from the part poses fixes the axis's position to 2.9% of the object's size (1 sigma) and
