@@ -903,6 +903,7 @@ ProcessOutcome process_scan_folder(const ProcessOptions& opt) {
   report.quality.noise_sigma = noise;
   report.quality.chain_agreement = chosen.chain_agreement;
   report.quality.max_fit_rms = max_fit_rms(chosen.chain_agreement, noise);
+  report.quality.min_overlap = kMinOverlapFraction;
 
   // 7. the labels of every input point, part meshes and files.
   progress.report("mesh", "labels of every point, part meshes and axis overlay");

@@ -8,7 +8,6 @@
 #include "jointscan/core/errors.hpp"
 #include "jointscan/core/input_file.hpp"
 #include "jointscan/io/json_eigen.hpp"
-#include "part_alignment.hpp"
 
 namespace jointscan::pipeline {
 
@@ -21,9 +20,9 @@ constexpr std::uintmax_t kMaxReportBytes = std::uintmax_t{64} << 20;
 
 // A scan's part fits held: each within max_fit_rms, and each part with points on the other
 // scans' points of that part (an RMS over no matched points says nothing).
-bool fit_held(const ScanReport& s, double max_fit_rms) {
+bool fit_held(const ScanReport& s, const QualityReport& q) {
   auto held = [&](double rms, double overlap, std::size_t points) {
-    return rms <= max_fit_rms && (points == 0 || overlap >= kMinOverlapFraction);
+    return rms <= q.max_fit_rms && (points == 0 || overlap >= q.min_overlap);
   };
   return held(s.rms_base, s.overlap_base, s.points_base) && held(s.rms_moving, s.overlap_moving, s.points_moving);
 }
@@ -78,7 +77,7 @@ std::string report_json(const Report& report) {
                              {"fit_moving_sigma", in_sigmas(s.rms_moving)},
                              {"overlap_base", s.overlap_base},
                              {"overlap_moving", s.overlap_moving},
-                             {"fit_held", fit_held(s, q.max_fit_rms)}});
+                             {"fit_held", fit_held(s, q)}});
   }
   out["quality"] = {{"noise_sigma", q.noise_sigma},
                     {"chain_agreement", q.chain_agreement},

@@ -46,6 +46,7 @@ struct QualityReport {
   double noise_sigma = 0.0;      // the sensor noise (median over the scans of the local surface fits)
   double chain_agreement = 0.0;  // how closely neighbouring scans agree on the base (robust sigma)
   double max_fit_rms = 0.0;      // the fit check's limit: a part fit beyond it is a wrong pose
+  double min_overlap = 0.0;      // a part with points overlapping the others' less is not on them
 };
 
 struct Report {
