@@ -66,6 +66,33 @@ TEST(JointTypes, FittedParametersMatchTheTruth) {
   }
 }
 
+// A prismatic joint's error bars (the least-squares line through the translations, closed form):
+// over 300 simulated drawers (40 poses over a 50 mm travel, 1 mm and 1 deg of noise) the mean
+// reported 1-sigma of the direction in B's frame is the RMS of its error within 25%, and the
+// error lies within it in 55-80% of the trials (63% for an isotropic 2-D Gaussian error).
+// Measured: 0.905 deg reported, 0.904 deg RMS, within it in 185 of 300. It was 0 before: the
+// closed-form fit reported none.
+TEST(JointTypes, PrismaticErrorBarsMatchTheScatter) {
+  std::mt19937_64 rng(11);
+  const int trials = 300;
+  double err2 = 0, sigma_sum = 0;
+  int covered = 0;
+  for (int k = 0; k < trials; ++k) {
+    JointSimulation s;
+    s.type = JointType::prismatic;
+    s.samples = 40;
+    const SimulatedJoint sim = simulate_joint(s, rng);
+    const JointFit f = fit_joint(JointType::prismatic, sim.poses);
+    const double err = line_angle_deg(f.axis_b, sim.frame.axis_b);
+    err2 += err * err, sigma_sum += f.uncertainty.axis_b_deg, covered += err <= f.uncertainty.axis_b_deg;
+  }
+  const double rms = std::sqrt(err2 / trials), mean_sigma = sigma_sum / trials;
+  EXPECT_GT(mean_sigma, 0.8 * rms);
+  EXPECT_LT(mean_sigma, 1.25 * rms);
+  EXPECT_GE(covered, 0.55 * trials) << covered << " of " << trials << "; rms " << rms << " sigma " << mean_sigma;
+  EXPECT_LE(covered, 0.80 * trials) << covered << " of " << trials << "; rms " << rms << " sigma " << mean_sigma;
+}
+
 // A drawer that tilts as it is pulled out: a revolute motion turning by 1.5 degrees about an
 // axis up to 20 m from A's origin moves it by up to 0.5 m on an arc that leaves a straight line
 // by 0.3% of its length. The rotation is far above the noise, so BIC prefers a rotating type, but a

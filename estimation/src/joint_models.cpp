@@ -88,6 +88,9 @@ class Model {
   // Revolute family: 1-sigma from `info` (information() at the optimum; others: zeros).
   virtual void uncertainty(const Information& info, const std::vector<bool>& active,
                            JointFit* fit) const {}
+  // Closed-form models (no information()): 1-sigma from the noise level of the active poses.
+  virtual void closed_form_uncertainty(const NoiseLevel& noise, const std::vector<bool>& active,
+                                       JointFit* fit) const {}
   // JointFitOptions::chi2_tolerance of the iterative solves.
   double chi2_tolerance = 0.01;
 };
@@ -473,6 +476,26 @@ class RigidPrismaticModel final : public Model {
     *rot = so3_log(poses_[i].R * R0_.transpose());
     const Eigen::Vector3d v = poses_[i].t - (t0_ + d_[i] * u_);
     *trans2 = v.squaredNorm();
+  }
+
+  // Prismatic: the least-squares line through the translations t_i = t0 + d_i u + e_i (e_i of
+  // sigma_t per coordinate). To first order each of the two directions across u tilts u with
+  // variance sigma_t^2 / sum d_i^2 (d_i about the inliers' mean, which t0 is) and moves t0 with
+  // variance sigma_t^2 / m; axis_a = R0^T u adds the mean rotation's sigma_r^2 / m about each of
+  // those directions. RMS over the two, as the revolute family's (AxisModel::uncertainty).
+  void closed_form_uncertainty(const NoiseLevel& noise, const std::vector<bool>& active,
+                               JointFit* fit) const override {
+    if (type_ != JointType::prismatic) return;
+    int m = 0;
+    double spread2 = 0;
+    for (std::size_t i = 0; i < poses_.size(); ++i)
+      if (active[i]) ++m, spread2 += sq(d_[i]);
+    if (m < 2 || !(spread2 > 0)) return;
+    constexpr double kRadToDeg = 180.0 / M_PI;
+    const double tilt2 = 2.0 * sq(noise.translation) / spread2;
+    fit->uncertainty.axis_b_deg = std::sqrt(tilt2) * kRadToDeg;
+    fit->uncertainty.axis_a_deg = std::sqrt(tilt2 + 2.0 * sq(noise.rotation_rad) / m) * kRadToDeg;
+    fit->uncertainty.center_a = fit->uncertainty.center_b = std::sqrt(2.0 / m) * noise.translation;
   }
 
   void export_to(JointFit* fit, const std::vector<bool>&) const override {
@@ -986,8 +1009,11 @@ class FitState {
     fit_.num_parameters = joint_parameter_count(type_, n_);
     fit_.bic = fit_.chi2 + fit_.num_parameters * std::log(6.0 * n_);
     model_->export_to(&fit_, inlier);
-    if (options_.covariance && have_info_) {
-      model_->uncertainty(info_, inlier, &fit_);
+    if (options_.covariance) {
+      if (have_info_)
+        model_->uncertainty(info_, inlier, &fit_);
+      else
+        model_->closed_form_uncertainty(noise_, inlier, &fit_);
       widen_for_serial_correlation(inlier);
     }
     return std::move(fit_);
