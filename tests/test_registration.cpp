@@ -147,8 +147,8 @@ TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
 // axis, its depth rounded to steps of 2 at irregular positions about 1 apart, lies in terraces
 // 4 wide, and most 12-point neighbourhoods fit exactly (median residual 0). The estimate then
 // comes from the neighbourhoods that straddle steps: not 0 (every noise-scaled threshold
-// downstream would collapse with it), though the quadric absorbs most of a step, so it stays
-// well below the rounding's step / sqrt(12) (0.1 of it here).
+// downstream would collapse with it), and below the rounding's step / sqrt(12), since a
+// quadric through 12 points absorbs part of a step.
 TEST(LocalGeometry, QuantisedDepthIsNotNoiseFree) {
   const double step = 2.0;
   std::mt19937 rng(3);

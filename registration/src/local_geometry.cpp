@@ -129,11 +129,11 @@ namespace {
 // along the ray) the quadric estimate is 0.97-1.0 times the median noise along the normal.
 // At least 10 neighbours (k is raised to it); 0 for fewer than 7 points. When that median is
 // below kQuantisedNoiseFraction of the median neighbourhood radius (most neighbourhoods fit
-// exactly, as on the depth steps of a quantised sensor), the RMS over the neighbourhoods without
-// their worst tenth instead: on simulated structured-light frames of a cabinet 2.7 m away (29
-// depth levels 2 cm apart on the object) the median was 0 in 12 of 16 scans, and every
-// noise-scaled test downstream with it; the RMS gave 2.3-2.4 mm. It underestimates the steps'
-// own noise (step / sqrt(12), 6 mm there): a quadric through 12 points absorbs most of a step.
+// exactly, as on the depth steps of a quantised sensor), the median over the neighbourhoods that
+// do not fit exactly instead. On simulated structured-light frames of a cabinet 2.7 m away (29
+// depth levels 2 cm apart on the object) the median was 0 in 12 of 16 scans of 320 x 240 and
+// in every scan of 720 x 540, and every noise-scaled test downstream with it (the floor was not
+// found: its plane's inlier band, 4 noise sigmas, shrank to half a point spacing).
 constexpr double kQuantisedNoiseFraction = 1e-6;
 double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdTree& tree,
                            int k, int max_samples, int threads) {
@@ -178,16 +178,16 @@ double quadric_noise_sigma(const std::vector<Eigen::Vector3d>& points, const KdT
     }
   });
   const double dof = std::sqrt(static_cast<double>(k) / (k - 6));
+  const double exact = kQuantisedNoiseFraction * median(radius);
   const double sigma = median(rms);
-  if (sigma > kQuantisedNoiseFraction * median(radius)) return sigma * dof;
+  if (sigma > exact) return sigma * dof;
   // Most neighbourhoods fit exactly: depth quantised in steps (a structured-light camera's
-  // disparity levels at a few metres) puts most of them on one step. The noise is then in the
-  // neighbourhoods that straddle steps: the RMS over all but the worst tenth (edges).
-  std::sort(rms.begin(), rms.end());
-  rms.resize(rms.size() - rms.size() / 10);
-  double sum2 = 0;
-  for (double r : rms) sum2 += r * r;
-  return rms.empty() ? 0.0 : std::sqrt(sum2 / rms.size()) * dof;
+  // disparity levels at a few metres) puts most of them on one step. The noise is then what the
+  // neighbourhoods that straddle steps show: the median over those that do not fit exactly.
+  std::vector<double> straddling;
+  for (double r : rms)
+    if (r > exact) straddling.push_back(r);
+  return straddling.empty() ? 0.0 : median(straddling) * dof;
 }
 
 }  // namespace
