@@ -187,6 +187,17 @@ TEST(ProcessCabinet, ScansOffTheJointArePlacedUnderIt) {
   expect_ground_truth(dir.file("scans"), dir.file("out"));
 }
 
+// The scored output of dir's scans/ and out/: a joint within the laser figures (axis 0.5 deg,
+// position 0.5% of the diagonal, every scan's angle 0.5 deg), labels at least `min_labels`.
+void expect_laser_joint_figures(const TempDir& dir, double min_labels) {
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(dir.file("scans"), dir.file("out"));
+  ASSERT_TRUE(score.has_axis) << score.type;
+  EXPECT_LE(score.axis_error_deg, 0.5);
+  EXPECT_LE(score.position_error_fraction, 0.005);
+  EXPECT_LE(score.max_angle_error_deg, 0.5);
+  EXPECT_GE(score.label_accuracy, min_labels);
+}
+
 // The pliers moved about on a table that stays put before the sensor (simulate --table
 // --reposition): the table is found as background in every scan and left out, so the chain does
 // not take it for the base nor the object for its moving part; none of its points is labelled
@@ -212,12 +223,7 @@ TEST(ProcessBackground, ObjectMovedOnATableThatStaysPut) {
   }
   EXPECT_GT(table, 100000u);
   EXPECT_LT(table_moving, 0.001 * table) << table_moving << " of " << table;
-  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(dir.file("scans"), dir.file("out"));
-  ASSERT_TRUE(score.has_axis) << score.type;
-  EXPECT_LE(score.axis_error_deg, 0.5);
-  EXPECT_LE(score.position_error_fraction, 0.005);
-  EXPECT_LE(score.max_angle_error_deg, 0.5);
-  EXPECT_GE(score.label_accuracy, 0.95);
+  expect_laser_joint_figures(dir, 0.95);
 }
 
 // A hand-held laser scanner carried around the pliers on the floor of a room with two walls
@@ -232,12 +238,7 @@ TEST(ProcessBackground, HandHeldScannerInARoom) {
   const auto result = simulate_and_process(
       dir, "--object builtin:pliers --scans 8 --handheld --floor --walls --width 320 --height 240 --seed 2");
   ASSERT_EQ(result.exit_code, 0) << result.err;
-  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(dir.file("scans"), dir.file("out"));
-  ASSERT_TRUE(score.has_axis) << score.type;
-  EXPECT_LE(score.axis_error_deg, 0.5);
-  EXPECT_LE(score.position_error_fraction, 0.005);
-  EXPECT_LE(score.max_angle_error_deg, 0.5);
-  EXPECT_GE(score.label_accuracy, 0.97);
+  expect_laser_joint_figures(dir, 0.97);
 }
 
 // The laptop seen by a structured-light camera (simulate --sensor structured-light, seed 2): its

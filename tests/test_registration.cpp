@@ -138,10 +138,6 @@ TEST(LocalGeometry, NormalsFaceTheViewpointAndNoiseIsMeasured) {
   EXPECT_NEAR(estimate_noise_sigma(points), geo.noise_sigma, 0.0001);
 }
 
-// On a curved surface the noise estimate must not take the curvature for noise: a unit sphere
-// with Gaussian noise of 2e-4 along its normal, sampled so that a 12-point neighbourhood
-// bends by more than the noise (the residual of a plane reads 2.0 times the noise, 3.6 times
-// at half the density); the estimate is the noise, at full and at half density.
 // Depth quantised in steps, as a structured-light camera's disparity levels are a few metres
 // away (2 cm steps at 2.7 m in the simulated 320 x 240 frames): a plane at 0.5 to the depth
 // axis, its depth rounded to steps of 2 at irregular positions about 1 apart, lies in terraces
@@ -164,6 +160,10 @@ TEST(LocalGeometry, QuantisedDepthIsNotNoiseFree) {
   EXPECT_LT(sigma, rounding);
 }
 
+// On a curved surface the noise estimate must not take the curvature for noise: a unit sphere
+// with Gaussian noise of 2e-4 along its normal, sampled so that a 12-point neighbourhood
+// bends by more than the noise (the residual of a plane reads 2.0 times the noise, 3.6 times
+// at half the density); the estimate is the noise, at full and at half density.
 TEST(LocalGeometry, NoiseOnACurvedSurfaceIsNotCurvature) {
   std::mt19937 rng(21);
   std::normal_distribution<double> g(0, 1);

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "jointscan/registration/local_geometry.hpp"
 #include "jointscan/segmentation/background_planes.hpp"
@@ -261,6 +264,23 @@ BackgroundScore background_score(const std::string& name, const sim::ScanPlan& s
   return score;
 }
 
+// The scores of the three builtin objects x seeds 1 and 2 in `scene`, each and summed.
+struct BackgroundScores {
+  std::vector<std::pair<std::string, BackgroundScore>> each;
+  BackgroundScore total;
+};
+BackgroundScores background_scores(const sim::ScanPlan& scene, sim::SensorKind sensor) {
+  BackgroundScores scores;
+  for (const std::string name : {"pliers", "laptop", "cabinet"})
+    for (int seed : {1, 2}) {
+      const BackgroundScore s = background_score(name, scene, seed, sensor);
+      scores.each.emplace_back(name + " seed " + std::to_string(seed), s);
+      BackgroundScore& t = scores.total;
+      t.table += s.table, t.table_found += s.table_found, t.object += s.object, t.object_masked += s.object_masked;
+    }
+  return scores;
+}
+
 TEST(BackgroundPlanes, TableUnderEachObjectFoundAndTheObjectKept) {
   for (const std::string name : {"pliers", "laptop", "cabinet"}) {
     sim::ScanPlan on_table;
@@ -291,17 +311,11 @@ TEST(BackgroundPlanes, NoneOnAnIsolatedObject) {
   // (0 under structured light, 0.4% under ToF; before the plane's noise tail and the size of the
   // object in front were allowed for, 3.4% under ToF: faces of the pliers and the laptop).
   for (const sim::SensorKind sensor : {sim::SensorKind::structured_light, sim::SensorKind::tof}) {
-    BackgroundScore total;
-    for (const std::string name : {"pliers", "laptop", "cabinet"})
-      for (int seed : {1, 2}) {
-        const BackgroundScore s = background_score(name, sim::ScanPlan{}, seed, sensor);
-        total.object += s.object, total.object_masked += s.object_masked;
-      }
+    const BackgroundScore total = background_scores(sim::ScanPlan{}, sensor).total;
     EXPECT_LT(total.object_masked, 0.005 * total.object) << sim::sensor_kind_name(sensor) << ": "
                                                          << total.object_masked << " of " << total.object;
   }
 }
-
 
 // A hand-held camera carried around the object in a room (floor and two walls): under each
 // sensor's noise, over the three objects and two seeds, at least 90% of the room's points are
@@ -314,14 +328,9 @@ TEST(BackgroundPlanes, FloorAndWallsSeenByAHandHeldCamera) {
   room.floor = room.walls = room.handheld = true;
   for (const sim::SensorKind sensor :
        {sim::SensorKind::laser, sim::SensorKind::structured_light, sim::SensorKind::tof}) {
-    BackgroundScore total;
-    for (const std::string name : {"pliers", "laptop", "cabinet"})
-      for (int seed : {1, 2}) {
-        const BackgroundScore s = background_score(name, room, seed, sensor);
-        ASSERT_GT(s.table, 0u) << name;
-        total.table += s.table, total.table_found += s.table_found;
-        total.object += s.object, total.object_masked += s.object_masked;
-      }
+    const BackgroundScores scores = background_scores(room, sensor);
+    for (const auto& [set, s] : scores.each) ASSERT_GT(s.table, 0u) << set;
+    const BackgroundScore& total = scores.total;
     const std::string kind = sim::sensor_kind_name(sensor);
     EXPECT_GT(total.table_found, 0.9 * total.table) << kind << ": " << total.table_found << " of " << total.table;
     EXPECT_LT(total.object_masked, 0.02 * total.object) << kind << ": " << total.object_masked << " of " << total.object;

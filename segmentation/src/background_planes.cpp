@@ -37,6 +37,7 @@ struct Candidate {
   Eigen::Vector3d u, v;  // in-plane basis
   std::vector<int> sample_inliers;
   Outline outline;       // convex hull of the inliers, in (u, v)
+  bg::model::linestring<Point2> boundary;  // the outline's ring, for distances from inside it
   bool in_front = false, background = false;
 };
 
@@ -44,15 +45,24 @@ double signed_distance(const BackgroundPlane& plane, const Eigen::Vector3d& p) {
   return plane.normal.dot(p) + plane.offset;
 }
 
+// The principal directions of points[indices] (eigenvectors of their scatter about `mean`,
+// smallest first).
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> principal_directions(const std::vector<Eigen::Vector3d>& points,
+                                                                     const std::vector<int>& indices,
+                                                                     Eigen::Vector3d* mean) {
+  *mean = Eigen::Vector3d::Zero();
+  for (int k : indices) *mean += points[k];
+  *mean /= static_cast<double>(indices.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int k : indices) scatter += (points[k] - *mean) * (points[k] - *mean).transpose();
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter);
+}
+
 // The least-squares plane of the inliers (the smallest principal direction), its normal
 // towards the sensor at the origin, and their outline.
 Candidate fit_candidate(const std::vector<Eigen::Vector3d>& sample, std::vector<int> inliers) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int k : inliers) mean += sample[k];
-  mean /= static_cast<double>(inliers.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (int k : inliers) scatter += (sample[k] - mean) * (sample[k] - mean).transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  Eigen::Vector3d mean;
+  const auto eig = principal_directions(sample, inliers, &mean);
   Candidate c;
   c.plane.normal = eig.eigenvectors().col(0);
   if (c.plane.normal.dot(-mean) < 0) c.plane.normal = -c.plane.normal;
@@ -62,6 +72,7 @@ Candidate fit_candidate(const std::vector<Eigen::Vector3d>& sample, std::vector<
   bg::model::multi_point<Point2> projected;
   for (int k : inliers) projected.emplace_back(c.u.dot(sample[k]), c.v.dot(sample[k]));
   bg::convex_hull(projected, c.outline);
+  c.boundary.assign(c.outline.outer().begin(), c.outline.outer().end());
   c.sample_inliers = std::move(inliers);
   return c;
 }
@@ -135,10 +146,7 @@ int sides_beyond(const bg::model::box<Point2>& outline, const bg::model::box<Poi
 }
 
 // Distance from q, in c's plane, to c's outline boundary.
-double inside_by(const Candidate& c, const Point2& q) {
-  const bg::model::linestring<Point2> boundary(c.outline.outer().begin(), c.outline.outer().end());
-  return bg::distance(q, boundary);
-}
+double inside_by(const Candidate& c, const Point2& q) { return bg::distance(q, c.boundary); }
 
 // Whether two planes are within min_edge_angle_deg of parallel.
 bool parallel(const Candidate& a, const Candidate& b, const BackgroundPlaneOptions& o) {
@@ -215,12 +223,8 @@ void keep_rims_with_the_object(const std::vector<Eigen::Vector3d>& points, doubl
   std::vector<float> nb_d2(o.rim_neighbours);
   for (std::size_t k : near) {
     tree.knn(points[k], o.rim_neighbours, nb.data(), nb_d2.data());
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j : nb) mean += local[j];
-    mean /= o.rim_neighbours;
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (int j : nb) scatter += (local[j] - mean) * (local[j] - mean).transpose();
-    const Eigen::Vector3d normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+    Eigen::Vector3d mean;
+    const Eigen::Vector3d normal = principal_directions(local, nb, &mean).eigenvectors().col(0);
     bool in_a_plane = false;  // the surface there is a background plane's
     for (const auto& plane : planes)
       in_a_plane = in_a_plane || (std::abs(signed_distance(plane, points[k])) <= inlier_distance &&
