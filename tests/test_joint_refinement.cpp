@@ -8,6 +8,7 @@
 #include <random>
 #include <tuple>
 
+#include "articulated_placement.hpp"
 #include "jointscan/core/rotation.hpp"
 #include "jointscan/estimation/se3_residual.hpp"
 #include "jointscan/pipeline/joint_refinement.hpp"
@@ -196,6 +197,54 @@ TEST(JointRefinement, PartsTogetherRecoverThePliersPlatePoses) {
       EXPECT_LT(displacement(refined, truth, *part), 0.003 * s.size) << "scan " << i;
       EXPECT_LT(displacement(refined, truth, *part), displacement(start, truth, *part) / 3) << "scan " << i;
       EXPECT_LT(rotation_deg(refined, truth), rotation_deg(start, truth)) << "scan " << i;
+    }
+  }
+}
+
+// The pipeline's scans (all points, normals, spacing) and true part labels of a session.
+void pipeline_scans(const Session& s, std::vector<Scan>* scans, segmentation::ScanLabels* labels) {
+  for (const auto& scan : s.session.scans) {
+    Scan out;
+    out.cloud.points = scan.cloud.points;
+    const auto geometry = registration::estimate_local_geometry(scan.cloud.points);
+    out.cloud.normals = geometry.normals;
+    out.spacing = registration::estimate_point_spacing(scan.cloud.points);
+    out.noise = geometry.noise_sigma;
+    scans->push_back(out);
+    std::vector<std::int32_t> l;
+    for (int label : scan.cloud.labels) l.push_back(label == 0 || label == 1 ? label : segmentation::kUnassigned);
+    labels->push_back(l);
+  }
+}
+
+// A scan whose moving part the tracking lost keeps the pose it started from (its base's: the
+// door where the reference has it, 63.5 deg off). Placed under the true hinge it is found where
+// it fits over the others' range of joint values, to within the score's plateau (points count
+// as fitting within a match distance, 1.5 deg at the door's far edge; the refinement under the
+// joint takes it from there); the search about its own value (10 deg either way) cannot reach it.
+TEST(ArticulatedPlacement, LostMovingPartIsFoundOverTheJointRange) {
+  const Session s = make_session(sim::builtin_object("cabinet"), radians({0.0, 20.0, 40.0, 63.5, 80.0}), 0.0, 0.0);
+  std::vector<Scan> scans;
+  segmentation::ScanLabels labels;
+  pipeline_scans(s, &scans, &labels);
+  const ScrewJoint hinge{ScrewFamily::revolute, s.session.axis_dir_ref, s.session.axis_point_ref, 0.0};
+  const int lost = 3;
+  const double match_distance = options_for(s).match_distance;
+  for (const bool flagged : {true, false}) {
+    std::vector<Eigen::Isometry3d> base = s.true_base, moving = s.true_moving;
+    moving[lost] = base[lost];
+    std::vector<char> lost_flags(scans.size(), 0);
+    lost_flags[lost] = flagged;
+    place_under_joint(scans, labels, 0, hinge, std::vector<char>(scans.size(), 0), lost_flags, match_distance, 2, 3,
+                      &base, &moving);
+    const double moving_error_deg = rotation_deg(moving[lost], s.true_moving[lost]);
+    if (flagged) {
+      EXPECT_LT(moving_error_deg, 2.0);
+      EXPECT_LT(displacement(moving[lost], s.true_moving[lost], s.parts[lost].moving), 0.02 * s.size);  // 2 deg at 0.6 m
+      for (int i = 0; i < static_cast<int>(scans.size()); ++i)
+        EXPECT_LT(rotation_deg(base[i], s.true_base[i]), 0.5) << "scan " << i;
+    } else {
+      EXPECT_GT(moving_error_deg, 40.0);
     }
   }
 }

@@ -76,17 +76,23 @@ struct Placement {
   double score = -1;
 };
 
-// The best joint value within the grid about phi for base pose B, by the score of the header.
+// The joint values searched for a scan: within span_deg of phi (radians) in kJointStepDeg steps.
+struct JointValueRange {
+  double phi = 0;
+  double span_deg = kJointSpanDeg;
+};
+
+// The best joint value within the range for base pose B, by the score of the header.
 Placement best_joint_value(const PointCloud& points, const PlacementModels& models, const ScrewJoint& joint,
-                           const Eigen::Isometry3d& B, double phi, double match_distance) {
+                           const Eigen::Isometry3d& B, const JointValueRange& range, double match_distance) {
   const std::vector<std::uint8_t> on_base = points_on(points, models.base, B, match_distance);
   const PointCloud rest = points_where(points, [&](std::size_t k) { return !on_base[k]; });  // left to the moving part
   const double base_count = static_cast<double>(points.size() - rest.size());
   const double base_through = seen_through(models.base_check, B.inverse(), models.view, match_distance);
-  const int steps = static_cast<int>(std::lround(kJointSpanDeg / kJointStepDeg));
+  const int steps = static_cast<int>(std::lround(range.span_deg / kJointStepDeg));
   Placement best;
   for (int j = 0; j <= 2 * steps; ++j) {  // 0, +1, -1, +2, ... steps: ties go to the nearest
-    const double phi_j = phi + (j + 1) / 2 * (j % 2 ? 1 : -1) * kJointStepDeg * M_PI / 180.0;
+    const double phi_j = range.phi + (j + 1) / 2 * (j % 2 ? 1 : -1) * kJointStepDeg * M_PI / 180.0;
     const Eigen::Isometry3d M = screw_motion(joint, phi_j) * B;
     double count = base_count;
     count += count_set(points_on(rest, models.moving, M, match_distance));
@@ -97,10 +103,29 @@ Placement best_joint_value(const PointCloud& points, const PlacementModels& mode
   return best;
 }
 
+// The joint value range of each scan's search: about its own joint value; for a lost scan (in
+// the first sweep) over the range of the others' and kJointSpanDeg beyond.
+std::vector<JointValueRange> search_ranges(const ScrewJoint& joint, const std::vector<char>& lost,
+                                           const std::vector<Eigen::Isometry3d>& base,
+                                           const std::vector<Eigen::Isometry3d>& moving, bool first_sweep) {
+  const std::size_t n = base.size();
+  std::vector<JointValueRange> ranges(n);
+  double lo = INFINITY, hi = -INFINITY;
+  for (std::size_t i = 0; i < n; ++i) {
+    ranges[i].phi = joint_value(joint, moving[i] * base[i].inverse());
+    if (!lost[i]) lo = std::min(lo, ranges[i].phi), hi = std::max(hi, ranges[i].phi);
+  }
+  if (!first_sweep || !(lo <= hi)) return ranges;
+  for (std::size_t i = 0; i < n; ++i)
+    if (lost[i]) ranges[i] = {0.5 * (lo + hi), 0.5 * (hi - lo) * 180.0 / M_PI + kJointSpanDeg};
+  return ranges;
+}
+
 }  // namespace
 
 int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int reference,
-                      const ScrewJoint& joint, const std::vector<char>& off_joint, double match_distance,
+                      const ScrewJoint& joint, const std::vector<char>& off_joint, const std::vector<char>& lost,
+                      double match_distance,
                       int threads, int sweeps, std::vector<Eigen::Isometry3d>* T_ref_from_base,
                       std::vector<Eigen::Isometry3d>* T_ref_from_moving) {
   if (joint.family != ScrewFamily::revolute) return 0;
@@ -123,6 +148,7 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
   }
   for (int sweep = 0; sweep < sweeps; ++sweep) {
     int moved = 0;
+    const std::vector<JointValueRange> ranges = search_ranges(joint, lost, base, moving, sweep == 0);
     for (int i = 0; i < n; ++i) {  // each scan against the others' latest placements
       const PointCloud base_model = leave_one_out_model(base_parts, base, i);
       const PointCloud moving_model = leave_one_out_model(moving_parts, moving, i);
@@ -131,7 +157,6 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
       const std::vector<Eigen::Vector3d> base_check = subsample(base_model, kScoredPoints).points;
       const std::vector<Eigen::Vector3d> moving_check = subsample(moving_model, kScoredPoints).points;
       const PlacementModels models{base_target, moving_target, base_check, moving_check, views[i]};
-      const double phi = joint_value(joint, moving[i] * base[i].inverse());
       std::vector<Eigen::Isometry3d> hypotheses{base[i]};
       const Eigen::Matrix3d directions = principal_normal_directions(scored[i], base[i]);
       for (int d = 0; d < 3; ++d)
@@ -140,13 +165,15 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
             hypotheses.push_back(Eigen::Translation3d(sign * k * match_distance * directions.col(d)) * base[i]);
       std::vector<Placement> placements(hypotheses.size());
       parallel_for(static_cast<int>(hypotheses.size()), threads, [&](int h) {
-        placements[h] = best_joint_value(scored[i], models, joint, hypotheses[h], phi, match_distance);
+        placements[h] = best_joint_value(scored[i], models, joint, hypotheses[h], ranges[i], match_distance);
       });
       const Placement current = placements[0];
       Placement best = current;
       for (const auto& p : placements)
         if (p.score > best.score) best = p;
-      if (best.score < current.score + kMinGain) continue;
+      // A lost scan's current placement is no evidence: its best is taken without a gain.
+      const bool searched = sweep == 0 && lost[i];
+      if (!searched && best.score < current.score + kMinGain) continue;
       base[i] = best.T_ref_from_base;
       moving[i] = screw_motion(joint, best.phi) * best.T_ref_from_base;
       ++moved;

@@ -34,11 +34,14 @@ namespace jointscan::pipeline {
 // does not explain) is put where the joint takes it from its base, at its current joint value;
 // then up to `sweeps` sweeps over all scans move each scan to its best-scoring placement where
 // that beats the best one with its current base pose by kMinGain, each scan scored against the
-// others' latest poses.
+// others' latest poses. A scan marked `lost` (its moving part not found by the tracking: its
+// moving pose says nothing) has its joint value searched, in the first sweep, over the range
+// the other scans span and kJointSpanDeg beyond, and takes its best placement there.
 // The results are moved back into the frame of scan `reference` (both its poses the identity).
 // Returns how many placements changed.
 int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int reference,
-                      const ScrewJoint& joint, const std::vector<char>& off_joint, double match_distance,
+                      const ScrewJoint& joint, const std::vector<char>& off_joint, const std::vector<char>& lost,
+                      double match_distance,
                       int threads, int sweeps, std::vector<Eigen::Isometry3d>* T_ref_from_base,
                       std::vector<Eigen::Isometry3d>* T_ref_from_moving);
 

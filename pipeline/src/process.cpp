@@ -335,6 +335,7 @@ struct Analysis {
   int r = 0;                // the reference among them
   ScanLabels labels;
   std::vector<Eigen::Isometry3d> T_ref_from_base, T_ref_from_moving;
+  std::vector<char> moving_lost;  // per scan: the tracking did not find the moving part
   std::vector<int> order;   // the scans in the estimate's (and the report's) order, the reference first
   JointEstimate joint;
   std::vector<double> angle_deg;  // per scan
@@ -427,6 +428,8 @@ void track_and_refine(const ChainContext& c, int root, const Relabeller& relabel
                              c.progress, &a->T_ref_from_moving, &a->warnings);
   });
   a->no_joint = tracked.no_joint;
+  a->moving_lost.resize(tracked.found.size());
+  for (std::size_t i = 0; i < tracked.found.size(); ++i) a->moving_lost[i] = !tracked.found[i];
   if (a->no_joint.empty() && !tracked.found[a->r])
     a->no_joint = "the moving part tracked from " + a->scans[root].file + " was not found in the reference scan";
   a->chain_failed = !a->no_joint.empty();
@@ -471,9 +474,10 @@ JointEstimate estimate_from_poses(const ChainContext& c, const Analysis& a, cons
 }
 
 // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
-// the scans the joint does not explain have their moving part put where it takes it, and a scan
-// whose parts lie on the wrong faces is moved where both parts fit at once. Returns whether a
-// scan moved.
+// the scans the joint does not explain have their moving part put where it takes it, those
+// whose moving part the tracking lost (left out of a.order's estimate) where it fits best over
+// the joint's range, and a scan whose parts lie on the wrong faces is moved where both parts
+// fit at once. Returns whether a scan moved.
 bool place_under_revolute_joint(const ChainContext& c, Analysis* a) {
   c.progress.report("place", "every scan as one articulated object under the revolute joint");
   const int n = static_cast<int>(a->scans.size());
@@ -482,9 +486,38 @@ bool place_under_revolute_joint(const ChainContext& c, Analysis* a) {
   const int changed = timed(&c.seconds->refine, [&] {
     return place_under_joint(a->scans, a->labels, a->r,
                              {ScrewFamily::revolute, a->joint.axis_base, a->joint.center_base, 0.0}, off_joint,
-                             c.match_distance, c.threads, kPlacementSweeps, &a->T_ref_from_base, &a->T_ref_from_moving);
+                             a->moving_lost, c.match_distance, c.threads, kPlacementSweeps, &a->T_ref_from_base,
+                             &a->T_ref_from_moving);
   });
   return changed > 0;
+}
+
+// Scans (not the reference) that hold fewer than kMinScanPoints moving points under the labels
+// of their poses measure no joint value (the moving part lost, or out of view): they leave
+// a->order, and with it the estimate and the report, with a warning; with fewer than two scans
+// left there is no joint (a->no_joint). Returns whether any scan left.
+bool leave_out_scans_without_moving_part(Analysis* a) {
+  std::string unseen;
+  std::vector<int> kept;
+  for (int i : a->order) {
+    if (i == a->r || count_label(a->labels[i], kMoving) >= kMinScanPoints) {
+      kept.push_back(i);
+      continue;
+    }
+    unseen += (unseen.empty() ? "" : ", ") + a->scans[i].file;
+  }
+  if (unseen.empty()) return false;
+  if (kept.size() < 2) {
+    a->no_joint = "the moving part is not seen in " + unseen + " under the part poses found (fewer than " +
+                  std::to_string(kMinScanPoints) + " of its points), the part tracking failed";
+    a->chain_failed = true;
+    return true;
+  }
+  a->order = kept;
+  a->warnings.push_back("left out of the result: " + unseen + " (fewer than " + std::to_string(kMinScanPoints) +
+                        " of their points on the moving part under the part poses found: their joint value is not "
+                        "measured)");
+  return true;
 }
 
 // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses it
@@ -543,6 +576,12 @@ void estimate_refined_joint(const ChainContext& c, const segmentation::Segmentat
   a->angle_deg.assign(n, 0.0);
   a->displacement.assign(n, 0.0);
   if (!a->no_joint.empty()) return;
+  // The first estimate leaves out the scans whose moving part the tracking lost (their moving
+  // pose is where it started, not the part's): the placement below finds their joint values.
+  const std::vector<int> every_scan = a->order;
+  a->order.clear();
+  for (int i : every_scan)
+    if (!a->moving_lost[i]) a->order.push_back(i);
   // The reference scan's moving points under the current labels: their centroid (reference
   // frame; the estimate's reference point, report.json's axis point nearest it) and RMS radius about it.
   auto moving_spread = [&] { return spread_of(part_points(a->scans[a->r].cloud, a->labels[a->r], kMoving).points); };
@@ -552,10 +591,13 @@ void estimate_refined_joint(const ChainContext& c, const segmentation::Segmentat
   together.residual_scale = scale.surface_tolerance;
   together.threads = c.threads;
   a->joint = estimate_from_poses(c, *a, together, moving_part);
-  if (a->joint.type == "revolute" && place_under_revolute_joint(c, a)) {
-    relabel();
-    a->joint = estimate_from_poses(c, *a, together, moving_part);
-  }
+  const bool some_lost = a->order.size() < every_scan.size();
+  a->order = every_scan;
+  const bool placed = a->joint.type == "revolute" && place_under_revolute_joint(c, a);
+  if (placed) relabel();
+  const bool unseen = leave_out_scans_without_moving_part(a);
+  if (!a->no_joint.empty()) return;
+  if (placed || some_lost || unseen) a->joint = estimate_from_poses(c, *a, together, moving_part);
   std::vector<int> explained;  // scans, the reference first
   for (std::size_t k = 0; k < a->order.size(); ++k)
     if (!is_outlier(a->joint, k)) explained.push_back(a->order[k]);
