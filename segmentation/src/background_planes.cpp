@@ -233,38 +233,33 @@ void keep_rims_with_the_object(const std::vector<Eigen::Vector3d>& points, doubl
   }
 }
 
-}  // namespace
-
-Background find_background_planes(const std::vector<Eigen::Vector3d>& points, double inlier_distance,
-                                   const BackgroundPlaneOptions& o) {
-  Background out;
-  out.mask.assign(points.size(), 0);
-  const std::size_t step = std::max<std::size_t>(1, (points.size() + kSearchPoints - 1) / kSearchPoints);
-  std::vector<Eigen::Vector3d> sample;
-  for (std::size_t k = 0; k < points.size(); k += step) sample.push_back(points[k]);
-  if (sample.size() < 20 || !(inlier_distance > 0)) return out;
-  std::vector<Candidate> planes = extract_planes(sample, inlier_distance, o);
-
-  // On which plane each sample point lies (-1: none); the object in front of each plane.
-  std::vector<int> on_plane(sample.size(), -1);
-  for (std::size_t c = 0; c < planes.size(); ++c)
-    for (int k : planes[c].sample_inliers) on_plane[k] = static_cast<int>(c);
-  for (std::size_t c = 0; c < planes.size(); ++c) {
+// Whether the object is in front of each plane: at least min_in_front_fraction of the sample
+// points off it (and off its noise tail) lie in front. `on_plane`: each sample point's plane, or -1.
+void mark_in_front(const std::vector<Eigen::Vector3d>& sample, const std::vector<int>& on_plane,
+                   double inlier_distance, const BackgroundPlaneOptions& o, std::vector<Candidate>* planes) {
+  for (std::size_t c = 0; c < planes->size(); ++c) {
+    Candidate& plane = (*planes)[c];
     std::size_t off = 0, in_front = 0;
     for (std::size_t k = 0; k < sample.size(); ++k) {
-      if (on_plane[k] == static_cast<int>(c) || noise_tail_of(planes[c], sample[k], inlier_distance, o)) continue;
+      if (on_plane[k] == static_cast<int>(c) || noise_tail_of(plane, sample[k], inlier_distance, o)) continue;
       ++off;
-      in_front += signed_distance(planes[c].plane, sample[k]) > -inlier_distance;
+      in_front += signed_distance(plane.plane, sample[k]) > -inlier_distance;
     }
-    planes[c].in_front = off > 0 && in_front >= o.min_in_front_fraction * off;
+    plane.in_front = off > 0 && in_front >= o.min_in_front_fraction * off;
   }
-  // The object is every point on no background plane. Which planes are background depends on
-  // that, so each in-front plane starts as a candidate and the test runs until no candidate
-  // fails: a plane that fails gives its points back to the object for the others' tests (the
-  // object only grows, so this ends within one round per plane). A laptop's screen, a plane
-  // with the rest of the laptop in front of it, is no background, and its shadow on the base
-  // under it falls mostly beyond the base's outline; tested as if the screen were background
-  // too, the base would be judged on the shadow of its own edges alone.
+}
+
+// The object is every point on no background plane. Which planes are background depends on
+// that, so each in-front plane starts as a candidate and the test runs until no candidate
+// fails: a plane that fails gives its points back to the object for the others' tests (the
+// object only grows, so this ends within one round per plane). A laptop's screen, a plane
+// with the rest of the laptop in front of it, is no background, and its shadow on the base
+// under it falls mostly beyond the base's outline; tested as if the screen were background
+// too, the base would be judged on the shadow of its own edges alone.
+void keep_planes_around_the_object(const std::vector<Eigen::Vector3d>& sample, const std::vector<int>& on_plane,
+                                   double inlier_distance, const BackgroundPlaneOptions& o,
+                                   std::vector<Candidate>* candidates) {
+  std::vector<Candidate>& planes = *candidates;
   for (auto& c : planes) c.background = c.in_front && c.sample_inliers.size() >= o.min_plane_fraction * sample.size();
   // On this or another candidate, or within behind_distance inlier distances of one (its noise
   // tail outside RANSAC's band, which would spread the object over the plane's whole extent).
@@ -298,11 +293,15 @@ Background find_background_planes(const std::vector<Eigen::Vector3d>& points, do
       changed = changed || !c.background;
     }
   }
+}
 
-  // A smaller plane that the object is in front of and that meets a background plane along
-  // that plane's outline: the strip of a wall at the edge of the view, beyond the floor.
-  // (Not one within min_edge_angle_deg of parallel to a background plane: a layer of its noise, or
-  // an object's face lying on it.)
+// A smaller plane that the object is in front of and that meets a background plane along
+// that plane's outline: the strip of a wall at the edge of the view, beyond the floor.
+// (Not one within min_edge_angle_deg of parallel to a background plane: a layer of its noise, or
+// an object's face lying on it.)
+void add_strips_at_background_edges(const std::vector<Eigen::Vector3d>& sample, double inlier_distance,
+                                    const BackgroundPlaneOptions& o, std::vector<Candidate>* candidates) {
+  std::vector<Candidate>& planes = *candidates;
   auto parallel_to_background = [&](const Candidate& c) {
     for (const auto& b : planes)
       if (b.background && parallel(c, b, o)) return true;
@@ -312,6 +311,26 @@ Background find_background_planes(const std::vector<Eigen::Vector3d>& points, do
     if (!c.background && c.in_front && !parallel_to_background(c))
       for (const auto& b : planes)
         if (&b != &c && b.background && meets_at_outline(c, b, sample, inlier_distance, o)) c.background = true;
+}
+
+}  // namespace
+
+Background find_background_planes(const std::vector<Eigen::Vector3d>& points, double inlier_distance,
+                                   const BackgroundPlaneOptions& o) {
+  Background out;
+  out.mask.assign(points.size(), 0);
+  const std::size_t step = std::max<std::size_t>(1, (points.size() + kSearchPoints - 1) / kSearchPoints);
+  std::vector<Eigen::Vector3d> sample;
+  for (std::size_t k = 0; k < points.size(); k += step) sample.push_back(points[k]);
+  if (sample.size() < 20 || !(inlier_distance > 0)) return out;
+  std::vector<Candidate> planes = extract_planes(sample, inlier_distance, o);
+
+  std::vector<int> on_plane(sample.size(), -1);  // on which plane each sample point lies (-1: none)
+  for (std::size_t c = 0; c < planes.size(); ++c)
+    for (int k : planes[c].sample_inliers) on_plane[k] = static_cast<int>(c);
+  mark_in_front(sample, on_plane, inlier_distance, o, &planes);
+  keep_planes_around_the_object(sample, on_plane, inlier_distance, o, &planes);
+  add_strips_at_background_edges(sample, inlier_distance, o, &planes);
 
   // Every scan point on a background plane, within its outline (grown by the inlier distance:
   // the outline is the subsample's).
