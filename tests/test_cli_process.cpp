@@ -429,6 +429,44 @@ TEST(ProcessBadInput, MovingPartNotFoundInAQuarterOfTheScans) {
   EXPECT_EQ(report["joint"]["type"], "rigid");
 }
 
+// testdata/pliers with the moving part cut out of scan_05 (out of view): no point of it
+// measures its joint value, so it leaves the result (named in a warning) rather than get an
+// angle from where the tracking started; the other seven meet the figures.
+TEST(ProcessBadInput, ScanWithoutTheMovingPartLeavesTheResult) {
+  TempDir dir("process_moving_out_of_view");
+  const fs::path scans = dir.path() / "scans";
+  fs::create_directories(scans);
+  for (const auto& entry : fs::directory_iterator(jointscan::test::testdata("pliers"))) {
+    const std::string name = entry.path().filename().string();
+    if (name != "scan_05.ply") {
+      fs::copy_file(entry.path(), scans / name);
+      continue;
+    }
+    jointscan::PointCloud cloud = jointscan::read_ply(entry.path().string()), cut;
+    for (std::size_t k = 0; k < cloud.size(); ++k)
+      if (cloud.labels[k] != 1) cut.points.push_back(cloud.points[k]), cut.labels.push_back(cloud.labels[k]);
+    ASSERT_LT(cut.size(), cloud.size());
+    jointscan::write_ply((scans / name).string(), cut);
+  }
+  const std::string out = dir.file("out");
+  const auto r = run_jointscan("process \"" + scans.string() + "\" -o \"" + out + "\" --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json report = read_json(fs::path(out) / "report.json");
+  ASSERT_EQ(report["scans"].size(), 7u);
+  for (const auto& s : report["scans"]) EXPECT_NE(s["file"], "scan_05.ply");
+  for (const auto& name : report["input"]["scans"]) EXPECT_NE(name, "scan_05.ply");
+  bool named = false;
+  for (const auto& w : report["warnings"])
+    named = named || w.get<std::string>().rfind("left out of the result: scan_05.ply", 0) == 0;
+  EXPECT_TRUE(named) << report["warnings"];
+  const jointscan::sim::ProcessScore score = jointscan::sim::score_process_output(scans.string(), out);
+  ASSERT_TRUE(score.has_axis) << score.type;
+  EXPECT_LE(score.axis_error_deg, 0.5);
+  EXPECT_LE(score.position_error_fraction, 0.005);
+  EXPECT_EQ(score.angle_errors_deg.size(), 7u);
+  for (const auto& [file, error] : score.angle_errors_deg) EXPECT_LE(error, 0.5) << file;
+}
+
 // Every file under `dir` with its content.
 std::map<std::string, std::string> contents_under(const fs::path& dir) {
   std::map<std::string, std::string> files;

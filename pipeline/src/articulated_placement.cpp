@@ -80,6 +80,7 @@ struct Placement {
 struct JointValueRange {
   double phi = 0;
   double span_deg = kJointSpanDeg;
+  bool whole_range = false;  // the range of the other scans' joint values (a lost scan's)
 };
 
 // The best joint value within the range for base pose B, by the score of the header.
@@ -104,7 +105,7 @@ Placement best_joint_value(const PointCloud& points, const PlacementModels& mode
 }
 
 // The joint value range of each scan's search: about its own joint value; for a lost scan (in
-// the first sweep) over the range of the others' and kJointSpanDeg beyond.
+// the first sweep) over the range of the others' and kJointSpanDeg beyond, about its middle.
 std::vector<JointValueRange> search_ranges(const ScrewJoint& joint, const std::vector<char>& lost,
                                            const std::vector<Eigen::Isometry3d>& base,
                                            const std::vector<Eigen::Isometry3d>& moving, bool first_sweep) {
@@ -117,7 +118,7 @@ std::vector<JointValueRange> search_ranges(const ScrewJoint& joint, const std::v
   }
   if (!first_sweep || !(lo <= hi)) return ranges;
   for (std::size_t i = 0; i < n; ++i)
-    if (lost[i]) ranges[i] = {0.5 * (lo + hi), 0.5 * (hi - lo) * 180.0 / M_PI + kJointSpanDeg};
+    if (lost[i]) ranges[i] = {0.5 * (lo + hi), 0.5 * (hi - lo) * 180.0 / M_PI + kJointSpanDeg, true};
   return ranges;
 }
 
@@ -167,13 +168,17 @@ int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLa
       parallel_for(static_cast<int>(hypotheses.size()), threads, [&](int h) {
         placements[h] = best_joint_value(scored[i], models, joint, hypotheses[h], ranges[i], match_distance);
       });
-      const Placement current = placements[0];
+      // The placement to beat: the best about the current joint value with the current base
+      // pose, or for a scan searched over the whole range its current placement itself (the
+      // refinement may have put its part right where the tracking did not find it).
+      const Placement current =
+          ranges[i].whole_range
+              ? best_joint_value(scored[i], models, joint, base[i], {ranges[i].phi, 0.0}, match_distance)
+              : placements[0];
       Placement best = current;
       for (const auto& p : placements)
         if (p.score > best.score) best = p;
-      // A lost scan's current placement is no evidence: its best is taken without a gain.
-      const bool searched = sweep == 0 && lost[i];
-      if (!searched && best.score < current.score + kMinGain) continue;
+      if (best.score < current.score + kMinGain) continue;
       base[i] = best.T_ref_from_base;
       moving[i] = screw_motion(joint, best.phi) * best.T_ref_from_base;
       ++moved;

@@ -35,8 +35,9 @@ namespace jointscan::pipeline {
 // then up to `sweeps` sweeps over all scans move each scan to its best-scoring placement where
 // that beats the best one with its current base pose by kMinGain, each scan scored against the
 // others' latest poses. A scan marked `lost` (its moving part not found by the tracking: its
-// moving pose says nothing) has its joint value searched, in the first sweep, over the range
-// the other scans span and kJointSpanDeg beyond, and takes its best placement there.
+// moving pose may say nothing) has its joint value searched, in the first sweep, over the range
+// the other scans span and kJointSpanDeg beyond; its best placement there replaces the current
+// one where it scores kMinGain more.
 // The results are moved back into the frame of scan `reference` (both its poses the identity).
 // Returns how many placements changed.
 int place_under_joint(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, int reference,

@@ -197,6 +197,7 @@ void prefer_constrained_joint(const JointRefinement& constrained, const std::vec
   // base-from-moving pose: opposite senses about the same axis.
   for (std::size_t e = 0; e < explained.size(); ++e) {
     const std::size_t k = std::find(order.begin(), order.end(), explained[e]) - order.begin();
+    if (k == order.size()) continue;  // left out of the result since
     joint->angles_deg[k] = 0.0 - sign * constrained.angles_rad[e] * 180.0 / M_PI;  // 0 - : the reference's +0
   }
   const auto [lo, hi] = std::minmax_element(joint->angles_deg.begin(), joint->angles_deg.end());
@@ -310,21 +311,19 @@ double max_fit_rms(double chain_agreement, double noise) {
   return std::max(kMaxFitRmsNoise * noise, kMaxFitRmsLinks * chain_agreement);
 }
 
-// The worst part fit of any scan beyond `limit` (worst_scan -1 when every fit is within): a
-// part slid along a surface it shares with the other part (a door flush with its frame) leaves
-// more.
+// The worst part fit of the result's scans (`order`) beyond `limit` (worst_scan -1 when every
+// fit is within): a part slid along a surface it shares with the other part (a door flush with
+// its frame) leaves more.
 struct FitCheck {
   int worst_scan = -1;
   bool worst_is_base = false;
   double worst_rms = 0;
 };
-FitCheck fit_check(const PartFit& base, const PartFit& moving, double limit) {
+FitCheck fit_check(const PartFit& base, const PartFit& moving, const std::vector<int>& order, double limit) {
   FitCheck check;
-  for (const PartFit* fit : {&base, &moving}) {
-    const auto worst = std::max_element(fit->rms.begin(), fit->rms.end());
-    if (worst != fit->rms.end() && *worst > limit && *worst > check.worst_rms)
-      check = {static_cast<int>(worst - fit->rms.begin()), fit == &base, *worst};
-  }
+  for (const PartFit* fit : {&base, &moving})
+    for (int i : order)
+      if (fit->rms[i] > limit && fit->rms[i] > check.worst_rms) check = {i, fit == &base, fit->rms[i]};
   return check;
 }
 
@@ -475,9 +474,8 @@ JointEstimate estimate_from_poses(const ChainContext& c, const Analysis& a, cons
 
 // Every scan placed as one articulated object under a revolute joint (articulated_placement.hpp):
 // the scans the joint does not explain have their moving part put where it takes it, those
-// whose moving part the tracking lost (left out of a.order's estimate) where it fits best over
-// the joint's range, and a scan whose parts lie on the wrong faces is moved where both parts
-// fit at once. Returns whether a scan moved.
+// whose moving part the tracking lost searched over the joint's range, and a scan whose parts
+// lie on the wrong faces is moved where both parts fit at once. Returns whether a scan moved.
 bool place_under_revolute_joint(const ChainContext& c, Analysis* a) {
   c.progress.report("place", "every scan as one articulated object under the revolute joint");
   const int n = static_cast<int>(a->scans.size());
@@ -492,32 +490,56 @@ bool place_under_revolute_joint(const ChainContext& c, Analysis* a) {
   return changed > 0;
 }
 
-// Scans (not the reference) that hold fewer than kMinScanPoints moving points under the labels
-// of their poses measure no joint value (the moving part lost, or out of view): they leave
-// a->order, and with it the estimate and the report, with a warning; with fewer than two scans
-// left there is no joint (a->no_joint). Returns whether any scan left.
-bool leave_out_scans_without_moving_part(Analysis* a) {
-  std::string unseen;
+// Scans of a->order (not the reference) whose joint value is not measured, `unmeasured(k)` for
+// the scan at a->order[k], leave it, and with it the estimate and the report, with a warning
+// naming them and `why`; with fewer than two scans left there is no joint (a->no_joint, the
+// tracking failed). Returns whether any scan left.
+template <class Unmeasured>
+bool leave_out_scans(Unmeasured unmeasured, const std::string& why, Analysis* a) {
+  std::string left;
   std::vector<int> kept;
-  for (int i : a->order) {
-    if (i == a->r || count_label(a->labels[i], kMoving) >= kMinScanPoints) {
+  for (std::size_t k = 0; k < a->order.size(); ++k) {
+    const int i = a->order[k];
+    if (i == a->r || !unmeasured(k)) {
       kept.push_back(i);
       continue;
     }
-    unseen += (unseen.empty() ? "" : ", ") + a->scans[i].file;
+    left += (left.empty() ? "" : ", ") + a->scans[i].file;
   }
-  if (unseen.empty()) return false;
+  if (left.empty()) return false;
   if (kept.size() < 2) {
-    a->no_joint = "the moving part is not seen in " + unseen + " under the part poses found (fewer than " +
-                  std::to_string(kMinScanPoints) + " of its points), the part tracking failed";
+    a->no_joint = "no joint value measured but the reference's: " + left + " (" + why + "), the part tracking failed";
     a->chain_failed = true;
     return true;
   }
   a->order = kept;
-  a->warnings.push_back("left out of the result: " + unseen + " (fewer than " + std::to_string(kMinScanPoints) +
-                        " of their points on the moving part under the part poses found: their joint value is not "
-                        "measured)");
+  a->warnings.push_back("left out of the result: " + left + " (" + why + ")");
   return true;
+}
+
+// After the placement: scans whose labels under their poses hold fewer moving points than
+// kMinOverlapFraction of the scans' median count, or than kMinScanPoints (the moving part lost,
+// or out of view: what is left are stray points of the base where the moving pose puts the part).
+bool leave_out_scans_without_moving_part(Analysis* a) {
+  std::vector<std::size_t> counts;
+  for (int i : a->order) counts.push_back(count_label(a->labels[i], kMoving));
+  std::vector<std::size_t> sorted = counts;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double least = std::max<double>(kMinScanPoints, kMinOverlapFraction * sorted[sorted.size() / 2]);
+  return leave_out_scans([&](std::size_t k) { return counts[k] < least; },
+                         "fewer than " + std::to_string(static_cast<long>(std::ceil(least))) +
+                             " of their points on the moving part under the part poses found (a tenth of the scans' "
+                             "median, at least " + std::to_string(kMinScanPoints) + "): their joint value is not measured",
+                         a);
+}
+
+// After the final estimate: scans whose moving part the tracking lost and that the joint leaves
+// out as outliers: the placement found no joint value that fits them.
+bool leave_out_lost_outliers(Analysis* a) {
+  return leave_out_scans([&](std::size_t k) { return a->moving_lost[a->order[k]] && is_outlier(a->joint, k); },
+                         "their moving part, which the tracking lost, is not where the joint takes it: their joint "
+                         "value is not measured",
+                         a);
 }
 
 // The part poses refined under the joint (joint_refinement.hpp), on the scans whose poses it
@@ -576,12 +598,6 @@ void estimate_refined_joint(const ChainContext& c, const segmentation::Segmentat
   a->angle_deg.assign(n, 0.0);
   a->displacement.assign(n, 0.0);
   if (!a->no_joint.empty()) return;
-  // The first estimate leaves out the scans whose moving part the tracking lost (their moving
-  // pose is where it started, not the part's): the placement below finds their joint values.
-  const std::vector<int> every_scan = a->order;
-  a->order.clear();
-  for (int i : every_scan)
-    if (!a->moving_lost[i]) a->order.push_back(i);
   // The reference scan's moving points under the current labels: their centroid (reference
   // frame; the estimate's reference point, report.json's axis point nearest it) and RMS radius about it.
   auto moving_spread = [&] { return spread_of(part_points(a->scans[a->r].cloud, a->labels[a->r], kMoving).points); };
@@ -591,13 +607,11 @@ void estimate_refined_joint(const ChainContext& c, const segmentation::Segmentat
   together.residual_scale = scale.surface_tolerance;
   together.threads = c.threads;
   a->joint = estimate_from_poses(c, *a, together, moving_part);
-  const bool some_lost = a->order.size() < every_scan.size();
-  a->order = every_scan;
   const bool placed = a->joint.type == "revolute" && place_under_revolute_joint(c, a);
   if (placed) relabel();
   const bool unseen = leave_out_scans_without_moving_part(a);
   if (!a->no_joint.empty()) return;
-  if (placed || some_lost || unseen) a->joint = estimate_from_poses(c, *a, together, moving_part);
+  if (placed || unseen) a->joint = estimate_from_poses(c, *a, together, moving_part);
   std::vector<int> explained;  // scans, the reference first
   for (std::size_t k = 0; k < a->order.size(); ++k)
     if (!is_outlier(a->joint, k)) explained.push_back(a->order[k]);
@@ -607,6 +621,10 @@ void estimate_refined_joint(const ChainContext& c, const segmentation::Segmentat
   moving_part = moving_spread();
   const std::string constrained_type = a->joint.type;
   a->joint = estimate_from_poses(c, *a, together, moving_part);
+  if (leave_out_lost_outliers(a)) {
+    if (!a->no_joint.empty()) return;
+    a->joint = estimate_from_poses(c, *a, together, moving_part);
+  }
   if (constrained && a->joint.type == constrained_type && a->joint.has_axis)
     prefer_constrained_joint(*constrained, explained, a->order, moving_part.centroid, free_move, c.noise, &a->joint,
                              &a->warnings);
@@ -629,7 +647,7 @@ void check_part_fits(const ChainContext& c, Analysis* a) {
     a->fit_moving = part_fit(a->scans, a->labels, kMoving, a->T_ref_from_moving, c.match_distance, c.threads);
   });
   const double limit = max_fit_rms(a->chain_agreement, c.noise);
-  const FitCheck check = fit_check(a->fit_base, a->fit_moving, limit);
+  const FitCheck check = fit_check(a->fit_base, a->fit_moving, a->order, limit);
   if (check.worst_scan < 0) return;
   a->no_joint = "the part poses do not put the parts on each other's scans: " + a->scans[check.worst_scan].file + "'s " +
                 (check.worst_is_base ? "base" : "moving part") + " lies " + fmt(check.worst_rms / c.noise, 1) +
