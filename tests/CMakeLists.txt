@@ -29,6 +29,7 @@ jointscan_test(test_process_score SOURCES test_process_score.cpp LIBS jointscan_
 jointscan_test(test_cli_simulate SOURCES test_cli_simulate.cpp LIBS jointscan_io nlohmann_json::nlohmann_json)
 jointscan_test(test_segmentation SOURCES test_segmentation.cpp LIBS jointscan_segmentation jointscan_simulation)
 jointscan_test(test_pipeline SOURCES test_pipeline.cpp LIBS jointscan_pipeline)
+target_include_directories(test_pipeline PRIVATE ${CMAKE_SOURCE_DIR}/pipeline/src)
 jointscan_test(test_joint_estimate SOURCES test_joint_estimate.cpp LIBS jointscan_pipeline)
 # Also the articulated placement, internal to the pipeline library.
 jointscan_test(test_joint_refinement SOURCES test_joint_refinement.cpp LIBS jointscan_pipeline jointscan_simulation)

@@ -1,5 +1,5 @@
 // Pipeline building blocks against analytic cases: organized meshing, the axis arrow, the
-// report and poses files, the staged output folder.
+// report and poses files, the staged output folder, the fit check's decision.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -12,6 +12,7 @@
 #include "jointscan/pipeline/model_export.hpp"
 #include "jointscan/pipeline/output_folder.hpp"
 #include "jointscan/pipeline/report.hpp"
+#include "part_tracking.hpp"
 #include "test_helpers.hpp"
 
 namespace {
@@ -242,6 +243,34 @@ void commit_files(const std::string& out, const std::string& input, const std::v
 
 std::size_t entries(const fs::path& dir) {
   return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+// The fit check judges the result's scans alone: a part beyond the RMS limit fails (the worst
+// of them named), and else a part with points of which fewer than the minimum overlap lie on the
+// other scans' (its small RMS over the few that do says nothing); a part with too few points to
+// tell, or a scan left out of the result, does not.
+TEST(FitCheck, RmsThenOverlapOfTheResultsScans) {
+  PartFit base{{1.0, 1.0, 1.0, 1.0}, {0.9, 0.9, 0.9, 0.9}}, moving{{1.0, 1.0, 1.0, 1.0}, {0.9, 0.9, 0.9, 0.9}};
+  const std::vector<std::size_t> base_points(4, 5000), moving_points{3000, 3000, 3000, 50};
+  const std::vector<int> all{0, 1, 2, 3};
+  EXPECT_EQ(fit_check(base, moving, base_points, moving_points, all, 2.0, 0.1).worst_scan, -1);
+  moving.overlap[2] = 0.05;  // scan 2's moving part lies off the others', its RMS fine
+  FitCheck check = fit_check(base, moving, base_points, moving_points, all, 2.0, 0.1);
+  EXPECT_EQ(check.worst_scan, 2);
+  EXPECT_FALSE(check.worst_is_base);
+  EXPECT_TRUE(check.off_the_others);
+  EXPECT_EQ(fit_check(base, moving, base_points, moving_points, {0, 1, 3}, 2.0, 0.1).worst_scan, -1);
+  moving.overlap[2] = 0.9;
+  moving.overlap[3] = 0.0;  // 50 points: too few to tell
+  EXPECT_EQ(fit_check(base, moving, base_points, moving_points, all, 2.0, 0.1).worst_scan, -1);
+  base.rms[1] = 2.5, base.rms[3] = 3.0;  // beyond the limit: the worst is named before any overlap
+  moving.overlap[0] = 0.0;
+  check = fit_check(base, moving, base_points, moving_points, all, 2.0, 0.1);
+  EXPECT_EQ(check.worst_scan, 3);
+  EXPECT_TRUE(check.worst_is_base);
+  EXPECT_FALSE(check.off_the_others);
+  EXPECT_DOUBLE_EQ(check.worst_rms, 3.0);
+  EXPECT_EQ(fit_check(base, moving, base_points, moving_points, {0, 1}, 2.0, 0.1).worst_scan, 1);
 }
 
 TEST(StagedFolder, NothingLeftUnlessCommitted) {

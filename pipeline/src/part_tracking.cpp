@@ -119,4 +119,18 @@ PartFit part_fit(const std::vector<Scan>& scans, const ScanLabels& labels, std::
   return fit;
 }
 
+FitCheck fit_check(const PartFit& base, const PartFit& moving, const std::vector<std::size_t>& base_points,
+                   const std::vector<std::size_t>& moving_points, const std::vector<int>& order, double max_rms,
+                   double min_overlap) {
+  FitCheck check;
+  for (const PartFit* fit : {&base, &moving})
+    for (int i : order)
+      if (fit->rms[i] > max_rms && fit->rms[i] > check.worst_rms) check = {i, fit == &base, fit->rms[i], false};
+  if (check.worst_scan >= 0) return check;
+  for (int i : order)
+    for (const auto& [fit, points] : {std::pair{&base, &base_points}, std::pair{&moving, &moving_points}})
+      if ((*points)[i] >= kMinScanPoints && fit->overlap[i] < min_overlap) return {i, fit == &base, fit->rms[i], true};
+  return check;
+}
+
 }  // namespace jointscan::pipeline

@@ -61,4 +61,20 @@ struct PartFit {
 PartFit part_fit(const std::vector<Scan>& scans, const segmentation::ScanLabels& labels, std::int32_t part,
                  const std::vector<Eigen::Isometry3d>& T_ref_from_scan, double match_distance, int threads);
 
+// The fit check on the result's scans (`order`): the worst part of any of them whose fit is
+// beyond `max_rms` (a part slid along a surface it shares with the other part, a door flush
+// with its frame, leaves more), or, where none is, the first part with at least kMinScanPoints
+// points (`points[scan]`, base and moving) of which fewer than `min_overlap` lie on the other
+// scans' points of it (an RMS over the few that do says nothing). worst_scan -1 when every fit
+// holds (report.json's quality.scans[].fit_held).
+struct FitCheck {
+  int worst_scan = -1;
+  bool worst_is_base = false;
+  double worst_rms = 0;
+  bool off_the_others = false;  // the failing part's overlap, not its RMS
+};
+FitCheck fit_check(const PartFit& base, const PartFit& moving, const std::vector<std::size_t>& base_points,
+                   const std::vector<std::size_t>& moving_points, const std::vector<int>& order, double max_rms,
+                   double min_overlap);
+
 }  // namespace jointscan::pipeline

@@ -311,22 +311,6 @@ double max_fit_rms(double chain_agreement, double noise) {
   return std::max(kMaxFitRmsNoise * noise, kMaxFitRmsLinks * chain_agreement);
 }
 
-// The worst part fit of the result's scans (`order`) beyond `limit` (worst_scan -1 when every
-// fit is within): a part slid along a surface it shares with the other part (a door flush with
-// its frame) leaves more.
-struct FitCheck {
-  int worst_scan = -1;
-  bool worst_is_base = false;
-  double worst_rms = 0;
-};
-FitCheck fit_check(const PartFit& base, const PartFit& moving, const std::vector<int>& order, double limit) {
-  FitCheck check;
-  for (const PartFit* fit : {&base, &moving})
-    for (int i : order)
-      if (fit->rms[i] > limit && fit->rms[i] > check.worst_rms) check = {i, fit == &base, fit->rms[i]};
-  return check;
-}
-
 // Stages 3 to 6 (process.hpp) with the chain rooted at all[root], the results in the frame of
 // the reference scan all[reference].
 struct Analysis {
@@ -528,8 +512,9 @@ bool leave_out_scans_without_moving_part(Analysis* a) {
   const double least = std::max<double>(kMinScanPoints, kMinOverlapFraction * sorted[sorted.size() / 2]);
   return leave_out_scans([&](std::size_t k) { return counts[k] < least; },
                          "fewer than " + std::to_string(static_cast<long>(std::ceil(least))) +
-                             " of their points on the moving part under the part poses found (a tenth of the scans' "
-                             "median, at least " + std::to_string(kMinScanPoints) + "): their joint value is not measured",
+                             " of their points on the moving part under the part poses found (a tenth of the "
+                             "scans' median, at least " + std::to_string(kMinScanPoints) +
+                             "): their joint value is not measured",
                          a);
 }
 
@@ -647,13 +632,25 @@ void check_part_fits(const ChainContext& c, Analysis* a) {
     a->fit_moving = part_fit(a->scans, a->labels, kMoving, a->T_ref_from_moving, c.match_distance, c.threads);
   });
   const double limit = max_fit_rms(a->chain_agreement, c.noise);
-  const FitCheck check = fit_check(a->fit_base, a->fit_moving, a->order, limit);
+  std::vector<std::size_t> base_points, moving_points;
+  for (const auto& l : a->labels) {
+    base_points.push_back(count_label(l, kBase));
+    moving_points.push_back(count_label(l, kMoving));
+  }
+  const FitCheck check =
+      fit_check(a->fit_base, a->fit_moving, base_points, moving_points, a->order, limit, kMinOverlapFraction);
   if (check.worst_scan < 0) return;
-  a->no_joint = "the part poses do not put the parts on each other's scans: " + a->scans[check.worst_scan].file + "'s " +
-                (check.worst_is_base ? "base" : "moving part") + " lies " + fmt(check.worst_rms / c.noise, 1) +
-                " sensor-noise sigmas from the other scans' (RMS; at most " + fmt(limit / c.noise, 1) +
-                " where the poses are right: " + fmt(kMaxFitRmsNoise, 1) + ", or the neighbouring scans' agreement, " +
-                fmt(a->chain_agreement / c.noise, 1) + "), the part tracking failed";
+  const int i = check.worst_scan;
+  const PartFit& fit = check.worst_is_base ? a->fit_base : a->fit_moving;
+  const std::string how =
+      check.off_the_others
+          ? " has " + fmt(100.0 * fit.overlap[i], 1) + "% of its points on the other scans' points of it (at least " +
+                fmt(100.0 * kMinOverlapFraction, 0) + "%)"
+          : " lies " + fmt(check.worst_rms / c.noise, 1) + " sensor-noise sigmas from the other scans' (RMS; at most " +
+                fmt(limit / c.noise, 1) + " where the poses are right: " + fmt(kMaxFitRmsNoise, 1) +
+                ", or the neighbouring scans' agreement, " + fmt(a->chain_agreement / c.noise, 1) + ")";
+  a->no_joint = "the part poses do not put the parts on each other's scans: " + a->scans[i].file + "'s " +
+                (check.worst_is_base ? "base" : "moving part") + how + ", the part tracking failed";
   a->chain_failed = true;
 }
 
