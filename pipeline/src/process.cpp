@@ -197,7 +197,7 @@ void prefer_constrained_joint(const JointRefinement& constrained, const std::vec
   // base-from-moving pose: opposite senses about the same axis.
   for (std::size_t e = 0; e < explained.size(); ++e) {
     const std::size_t k = std::find(order.begin(), order.end(), explained[e]) - order.begin();
-    if (k == order.size()) continue;  // left out of the result since
+    if (k == order.size()) continue;  // left out of the result after the joint-constrained fit
     joint->angles_deg[k] = 0.0 - sign * constrained.angles_rad[e] * 180.0 / M_PI;  // 0 - : the reference's +0
   }
   const auto [lo, hi] = std::minmax_element(joint->angles_deg.begin(), joint->angles_deg.end());
